@@ -1,0 +1,39 @@
+# geardyn: `make demo` and `make test` bootstrap everything from python3 + cargo.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.geardyn-installed
+RUST_SOURCES := Cargo.toml $(wildcard Cargo.lock) $(shell find crates -name '*.rs' -o -name Cargo.toml)
+
+.PHONY: demo test validate bench lint clean
+
+demo: $(STAMP)
+	$(BIN)/geardyn tvms --preset chen2026 --out out/tvms
+
+test: $(STAMP)
+	cargo test -q --release -p geardyn-core
+	$(BIN)/python -m pytest
+
+# Long validations (marker `slow`); CI runs them after `make test`.
+validate: $(STAMP)
+	$(BIN)/python -m pytest -m slow
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/run.py
+
+lint: $(STAMP)
+	$(BIN)/ruff check python tests benchmarks
+	cargo clippy -q --release -- -D warnings
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip "maturin>=1.7,<2"
+
+# Rebuilds the extension only when Rust sources or the package metadata change; Python sources
+# are installed editable (maturin develop), so edits to them need no rebuild.
+$(STAMP): $(BIN)/python pyproject.toml $(RUST_SOURCES)
+	$(BIN)/maturin develop --release --extras test -q
+	touch $@
+
+clean:
+	rm -rf $(VENV) target out report

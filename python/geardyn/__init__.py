@@ -1,0 +1,25 @@
+"""geardyn: nonlinear dynamics of spur gear transmissions.
+
+Mesh stiffness with sliding friction (potential energy method), a gear-bearing model with
+backlash integrated as the piecewise-smooth system it is, and the analyses built on it.
+"""
+
+from geardyn._core import GeardynError, IntegrationError
+from geardyn._core import __version__ as _core_version
+from geardyn.geometry import Gear, GearPair, load_config
+from geardyn.stiffness import FourierFit, MeshStiffness, fourier_fit, mesh_stiffness
+
+__version__ = "0.1.0"
+assert _core_version == __version__, "python package and compiled core versions differ"
+
+__all__ = [
+    "FourierFit",
+    "Gear",
+    "GearPair",
+    "GeardynError",
+    "IntegrationError",
+    "MeshStiffness",
+    "fourier_fit",
+    "load_config",
+    "mesh_stiffness",
+]
