@@ -163,6 +163,14 @@ class GearPair(BaseModel):
                 )
             if t.root_radius <= 0.0:
                 raise ValueError(f"{name} root radius {t.root_radius:g} m ≤ 0")
+        for a, b in (("pinion", "gear"), ("gear", "pinion")):
+            clearance = self.centre_distance - self.tooth(a).tip_radius - self.tooth(b).root_radius
+            if clearance < 0.0:
+                raise ValueError(
+                    f"interference: the {a} tip circle cuts the {b} root circle (tip clearance "
+                    f"{clearance * 1e3:.4f} mm < 0); dedendum_coefficient must exceed "
+                    "addendum_coefficient"
+                )
         if self.contact_start <= 0.0:
             raise ValueError(
                 f"interference: gear tip reaches below the pinion base circle (contact start "

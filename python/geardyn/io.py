@@ -1,0 +1,40 @@
+"""Provenance attributes and NetCDF round-trips for result datasets."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import platform
+from pathlib import Path
+from typing import Any
+
+
+def provenance(*models: Any, **extra: Any) -> dict[str, str]:
+    """attrs recording who made a dataset and from what (strings only: NetCDF-safe)."""
+    from geardyn import __version__
+
+    attrs = {
+        "geardyn_version": __version__,
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "python": platform.python_version(),
+    }
+    for m in models:
+        attrs[f"{type(m).__name__}_json"] = m.model_dump_json()
+    if extra:
+        attrs["parameters_json"] = json.dumps(extra, default=float)
+    return attrs
+
+
+def write_netcdf(ds, path: str | Path) -> Path:
+    """Write with h5netcdf (the engine geardyn depends on)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ds.to_netcdf(path, engine="h5netcdf")
+    return path
+
+
+def read_netcdf(path: str | Path):
+    import xarray as xr
+
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        return ds.load()

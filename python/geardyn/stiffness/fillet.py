@@ -1,0 +1,72 @@
+"""Fillet-foundation (gear body) compliance of Sainsot, Velex & Duverger (2004), MODEL.md §3.3.
+
+    1/k_f = cos² α1 / (E L) · [L* (u_f/S_f)² + M* (u_f/S_f) + P* (1 + Q* tan² α1)]
+
+with the polynomial fits X*(h_f, θ_f) = A/θ_f² + B h_f² + C h_f/θ_f + D/θ_f + E h_f + F and
+our conventions for θ_f, S_f and u_f (public codes disagree; see MODEL.md).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from geardyn.geometry import ToothGeometry
+from geardyn.stiffness.tooth import Material
+
+#: (A, B, C, D, E, F) for L*, M*, P*, Q* (Sainsot et al. 2004, Table 1).
+COEFFICIENTS = {
+    "L": (-5.574e-5, -1.9986e-3, -2.3015e-4, 4.7702e-3, 0.0271, 6.8045),
+    "M": (60.111e-5, 28.100e-3, -83.431e-4, -9.9256e-3, 0.1624, 0.9086),
+    "P": (-50.952e-5, 185.50e-3, 0.0538e-4, 53.300e-3, 0.2895, 0.9236),
+    "Q": (-6.2042e-5, 9.0889e-3, -4.0964e-4, 7.8297e-3, -0.1472, 0.6904),
+}
+#: Range over which the fit was made.
+H_F_RANGE = (1.4, 7.0)
+THETA_F_RANGE = (0.01, 0.12)
+
+
+class FilletFitRangeWarning(UserWarning):
+    """The Sainsot fit is used outside the range it was fitted on."""
+
+
+def _poly(name: str, h_f: float, theta_f: float) -> float:
+    a, b, c, d, e, f = COEFFICIENTS[name]
+    return a / theta_f**2 + b * h_f**2 + c * h_f / theta_f + d / theta_f + e * h_f + f
+
+
+def fillet_parameters(t: ToothGeometry) -> dict[str, float]:
+    """h_f = Rf / r_int, θ_f, S_f = 2 Rf θ_f, and the four fitted coefficients."""
+    h_f = t.root_radius / t.bore_radius
+    theta_f = t.root_half_angle
+    out = {"h_f": h_f, "theta_f": theta_f, "S_f": 2.0 * t.root_radius * theta_f}
+    out.update({f"{n}*": _poly(n, h_f, theta_f) for n in COEFFICIENTS})
+    return out
+
+
+def check_fit_range(t: ToothGeometry, which: str) -> None:
+    """One warning per quantity outside the fit's range, naming the value (computed anyway)."""
+    p = fillet_parameters(t)
+    for key, (lo, hi), label in (
+        ("h_f", H_F_RANGE, "Rf / bore_radius"),
+        ("theta_f", THETA_F_RANGE, "root half angle θ_f [rad]"),
+    ):
+        if not lo <= p[key] <= hi:
+            warnings.warn(
+                f"{which}: {label} = {p[key]:.4g} is outside the Sainsot fit range "
+                f"[{lo}, {hi}]; fillet compliance extrapolated",
+                FilletFitRangeWarning,
+                stacklevel=3,
+            )
+
+
+def fillet_compliance(t: ToothGeometry, mat: Material, alpha1: np.ndarray) -> np.ndarray:
+    """Fillet-foundation compliance [m/N] at force angles α1 (friction-independent)."""
+    alpha1 = np.atleast_1d(np.asarray(alpha1, dtype=float))
+    p = fillet_parameters(t)
+    u_f = t.base_radius / np.cos(alpha1) - t.root_radius * math.cos(p["theta_f"])
+    ratio = u_f / p["S_f"]
+    bracket = p["L*"] * ratio**2 + p["M*"] * ratio + p["P*"] * (1.0 + p["Q*"] * np.tan(alpha1) ** 2)
+    return np.cos(alpha1) ** 2 / (mat.youngs_modulus * mat.face_width) * bracket

@@ -1,0 +1,128 @@
+"""Compliance of one involute tooth with sliding friction (MODEL.md §3.1–3.2).
+
+Potential energy method (Yang & Lin 1987; Tian 2004; Chen & Shao 2011 for the straight flank
+below the base circle), with friction f = s μ F along the profile tangent (s = +1 toward the
+tooth tip, recess; s = −1 toward the root, approach). Each compliance is 2U/F² for a normal
+force F at the contact point whose force angle is α1.
+
+The section parameter α runs from −α1 (the contact) to α_top (the base circle, or where the
+root circle cuts the involute); half thickness h_x = Rb[sin α + (α2 − α) cos α], and
+dx = Rb (α2 − α) cos α dα. All functions are vectorised over α1.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from geardyn.geometry import ToothGeometry
+
+GAUSS_NODES = 48  # Gauss–Legendre nodes: the integrands are analytic; 48 gives ~1e-15 (tested)
+
+
+@dataclass(frozen=True)
+class Material:
+    youngs_modulus: float
+    poisson_ratio: float
+    face_width: float
+
+    @property
+    def shear_modulus(self) -> float:
+        return self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
+
+
+def involute_top(t: ToothGeometry) -> float:
+    """Upper limit α_top of the involute integrals: α2 if Rf < Rb, else where Rf cuts it."""
+    if t.root_below_base:
+        return t.half_tooth_angle
+    return t.half_tooth_angle - math.sqrt((t.root_radius / t.base_radius) ** 2 - 1.0)
+
+
+def force_components(alpha1: np.ndarray, s_mu: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per unit normal force: (bending component ⊥ centre line, compressive component along it).
+
+    Normal force along the LOA plus friction s μ F along the profile tangent (s = +1: toward the
+    tip): bending cos α1 + sμ sin α1, compression sin α1 − sμ cos α1 (MODEL.md §3.2).
+    """
+    c, s = np.cos(alpha1), np.sin(alpha1)
+    return c + s_mu * s, s - s_mu * c
+
+
+def contact_position(t: ToothGeometry, alpha1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(d, h): height of the contact above the base-circle chord level, and its half thickness.
+
+    d = Rb[(α1 + α2) sin α1 + cos α1 − cos α2], h = Rb[(α1 + α2) cos α1 − sin α1].
+    """
+    a2, rb = t.half_tooth_angle, t.base_radius
+    d = rb * ((alpha1 + a2) * np.sin(alpha1) + np.cos(alpha1) - math.cos(a2))
+    h = rb * ((alpha1 + a2) * np.cos(alpha1) - np.sin(alpha1))
+    return d, h
+
+
+def involute_compliances(
+    t: ToothGeometry, mat: Material, alpha1: np.ndarray, s_mu: float, nodes: int = GAUSS_NODES
+) -> dict[str, np.ndarray]:
+    """Bending, shear and axial compliance [m/N] of the involute part of the tooth."""
+    alpha1 = np.atleast_1d(np.asarray(alpha1, dtype=float))
+    a2, top = t.half_tooth_angle, involute_top(t)
+    x, w = np.polynomial.legendre.leggauss(nodes)
+    lo = -alpha1[:, None]
+    half = 0.5 * (top - lo)
+    alpha = lo + half * (x[None, :] + 1.0)  # (n_contacts, nodes)
+    wq = half * w[None, :]
+    c1, s1 = np.cos(alpha1)[:, None], np.sin(alpha1)[:, None]
+    sa, ca = np.sin(alpha), np.cos(alpha)
+    arm = (a2 - alpha) * sa - ca  # (α2 − α) sin α − cos α
+    thick = sa + (a2 - alpha) * ca  # h_x / Rb
+    dxa = (a2 - alpha) * ca  # dx / (Rb dα)
+    moment = 1.0 + c1 * arm + s_mu * ((alpha1[:, None] + a2) + s1 * arm)  # M / (F Rb)
+    fb, fa = force_components(alpha1[:, None], s_mu)
+    el = mat.youngs_modulus * mat.face_width
+    return {
+        "bending": np.sum(wq * 3.0 * moment**2 * dxa / (2.0 * el * thick**3), axis=1),
+        "shear": np.sum(wq * 1.2 * (1 + mat.poisson_ratio) * fb**2 * dxa / (el * thick), axis=1),
+        "axial": np.sum(wq * fa**2 * dxa / (2.0 * el * thick), axis=1),
+    }
+
+
+def straight_flank_compliances(
+    t: ToothGeometry, mat: Material, alpha1: np.ndarray, s_mu: float
+) -> dict[str, np.ndarray]:
+    """Closed-form compliance of the constant-section flank between base and root circle.
+
+    Present only when Rf < Rb. Half thickness h_b = Rb sin α2, length
+    d1 = Rb cos α2 − sqrt(Rf² − h_b²); at distance u below the base circle the moment per unit
+    force is F_b (d + u) − F_a h, so ∫ M² du has a closed form (Chen & Shao 2011, with friction).
+    """
+    alpha1 = np.atleast_1d(np.asarray(alpha1, dtype=float))
+    zero = np.zeros_like(alpha1)
+    if not t.root_below_base:
+        return {"bending": zero, "shear": zero, "axial": zero}
+    hb = t.base_half_thickness
+    d1 = t.base_radius * math.cos(t.half_tooth_angle) - math.sqrt(t.root_radius**2 - hb**2)
+    d, h = contact_position(t, alpha1)
+    fb, fa = force_components(alpha1, s_mu)
+    a = fb * d - fa * h  # moment per unit force at the base circle (u = 0)
+    inertia, area = 2.0 / 3.0 * hb**3 * mat.face_width, 2.0 * hb * mat.face_width
+    e, g = mat.youngs_modulus, mat.shear_modulus
+    return {
+        "bending": (a**2 * d1 + a * fb * d1**2 + fb**2 * d1**3 / 3.0) / (e * inertia),
+        "shear": 1.2 * fb**2 * d1 / (g * area),
+        "axial": fa**2 * d1 / (e * area),
+    }
+
+
+def tooth_compliances(
+    t: ToothGeometry, mat: Material, alpha1: np.ndarray, s_mu: float
+) -> dict[str, np.ndarray]:
+    """Bending, shear and axial compliance [m/N] of the whole tooth (involute + straight flank)."""
+    inv = involute_compliances(t, mat, alpha1, s_mu)
+    flank = straight_flank_compliances(t, mat, alpha1, s_mu)
+    return {k: inv[k] + flank[k] for k in inv}
+
+
+def hertz_stiffness(mat: Material) -> float:
+    """k_h = π E L / (4 (1 − ν²)), constant along the path (MODEL.md §3.1)."""
+    return math.pi * mat.youngs_modulus * mat.face_width / (4.0 * (1.0 - mat.poisson_ratio**2))
