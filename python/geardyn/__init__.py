@@ -6,7 +6,8 @@ backlash integrated as the piecewise-smooth system it is, and the analyses built
 
 from geardyn._core import GeardynError, IntegrationError
 from geardyn._core import __version__ as _core_version
-from geardyn.geometry import Gear, GearPair, load_config
+from geardyn.config import load_config
+from geardyn.geometry import Gear, GearPair
 from geardyn.stiffness import FourierFit, MeshStiffness, fourier_fit, mesh_stiffness
 
 __version__ = "0.1.0"

@@ -9,15 +9,13 @@ pitch point and the transverse contact ratio. Lengths in m, angles in rad.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from functools import cached_property
-from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-PRESET_DIR = Path(__file__).parent / "presets"
+from geardyn.config import load_config, preset_path
 
 
 def inv(a: float) -> float:
@@ -310,21 +308,3 @@ class GearPair(BaseModel):
                 ("half_tooth_angle_rad", t.half_tooth_angle),
                 ("root_half_angle_rad", t.root_half_angle))},
         }
-
-
-def preset_path(name: str) -> Path:
-    """Path of a built-in preset; the error lists the ones that exist."""
-    path = PRESET_DIR / f"{name}.toml"
-    if not path.is_file():
-        known = sorted(p.stem for p in PRESET_DIR.glob("*.toml"))
-        raise ValueError(f"unknown preset {name!r}; available: {', '.join(known)}")
-    return path
-
-
-def load_config(path: str | Path) -> dict[str, Any]:
-    """Parse a geardyn TOML config file (same schema as the presets)."""
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"config file {path} does not exist")
-    with path.open("rb") as fh:
-        return tomllib.load(fh)

@@ -15,7 +15,7 @@ def provenance(*models: Any, **extra: Any) -> dict[str, str]:
 
     attrs = {
         "geardyn_version": __version__,
-        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "python": platform.python_version(),
     }
     for m in models:

@@ -128,7 +128,10 @@ class MeshStiffness:
         for g in GEARS:
             check_fit_range(pair.tooth(g), g)
         eps, qp = pair.contact_ratio, pair.pitch_phase
-        bounds = [(0.0, qp, -1.0), (qp, eps, 1.0)] if 0.0 < qp < eps else [(0.0, eps, 1.0 if qp <= 0 else -1.0)]
+        if 0.0 < qp < eps:
+            bounds = [(0.0, qp, -1.0), (qp, eps, 1.0)]
+        else:  # pitch point outside the path (large profile shift): one friction direction
+            bounds = [(0.0, eps, 1.0 if qp <= 0 else -1.0)]
         pieces = []
         for lo, hi, s in bounds:
             coeffs = _interpolate(

@@ -1,0 +1,90 @@
+"""`geardyn` command line: one subcommand per job, each with --out DIR and --json.
+
+Parameters come from --preset NAME or --config FILE.toml; any field can be overridden with
+--set key=value (dotted keys, e.g. --set pair.pinion.bore_radius=0.012).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from geardyn import config as cfg
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="geardyn: nonlinear dynamics of spur gear transmissions.")
+
+Preset = Annotated[str | None, typer.Option("--preset", help="built-in preset name (default chen2026)")]
+Config = Annotated[Path | None, typer.Option("--config", help="TOML config file")]
+Sets = Annotated[list[str] | None, typer.Option("--set", help="override a field: key=value (repeatable)")]
+Out = Annotated[Path, typer.Option("--out", help="output directory for figures and data")]
+Json = Annotated[bool, typer.Option("--json", help="print a machine-readable summary on stdout")]
+
+
+@app.callback()
+def _main() -> None:
+    """geardyn: nonlinear dynamics of spur gear transmissions."""
+
+
+def _fail(message: str) -> None:
+    typer.echo(f"error: {message}", err=True)
+    raise typer.Exit(2)
+
+
+def _resolve(preset, config, sets) -> dict:
+    try:
+        return cfg.resolve(preset, config, sets)
+    except ValueError as exc:
+        _fail(str(exc))
+
+
+def _report(summary: dict, as_json: bool, human: list[str]) -> None:
+    if as_json:
+        json.dump(summary, sys.stdout, indent=2, default=float)
+        sys.stdout.write("\n")
+    else:
+        for line in human:
+            typer.echo(line)
+
+
+def _run(job, *args, **kwargs) -> dict:
+    """Run a job; input errors (ValueError, incl. pydantic's) become one clear line, exit 2."""
+    try:
+        return job(*args, **kwargs)
+    except ValueError as exc:
+        _fail(str(exc))
+
+
+@app.command()
+def tvms(
+    preset: Preset = None,
+    config: Config = None,
+    sets: Sets = None,
+    mu: Annotated[list[float] | None, typer.Option("--mu", help="friction coefficient(s); the first is the "
+                                                   "main one (default: the preset's)")] = None,
+    order: Annotated[int | None, typer.Option("--order", help="Fourier order (default 8)")] = None,
+    out: Out = Path("out/tvms"),
+    as_json: Json = False,
+):
+    """Time-varying mesh stiffness with friction: curves, Fourier table, Figs. 4–5, components."""
+    from geardyn import jobs
+
+    conf = _resolve(preset, config, sets)
+    s = _run(jobs.tvms, conf, out, mus=mu, order=order)
+    _report(s, as_json, [
+        f"contact ratio        {s['contact_ratio']:.6f}",
+        f"mean k_m (μ = {s['mu']:g})    {s['mean_stiffness']:.5e} N/m   "
+        f"(min {s['min_stiffness']:.4e}, max {s['max_stiffness']:.4e})",
+        *[f"pitch-point step μ = {m:<5} {v:.4e} N/m" for m, v in s["pitch_step"].items()],
+        f"Fourier free fit     w = {s['fourier_free']['w']:.6f} "
+        f"({100 * s['fourier_free']['w_relative_error']:+.4f} % vs z1)",
+        f"wrote {len(s['files'])} files to {out}  ({s['wall_time_s']:.2f} s)",
+    ])
+
+
+def main() -> None:  # pragma: no cover - console entry
+    app()

@@ -1,0 +1,134 @@
+"""The jobs behind the CLI subcommands: compute, write data and figures, return a summary.
+
+Each job takes a resolved config (see config.py) and an output directory and returns a
+JSON-able dict whose keys are snake_case quantity names, SI units unless the key says otherwise.
+The CLI prints that dict for --json; the paper report calls the same jobs.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from geardyn import plots
+from geardyn.geometry import GearPair
+from geardyn.io import write_netcdf
+from geardyn.stiffness import fourier_fit, mesh_stiffness
+
+FIG4_MU = (0.0, 0.05, 0.1, 0.15)
+
+
+def _write_csv(path: Path, header: list[str], rows) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows(rows)
+    return path
+
+
+def _fmt(v) -> str:
+    return "" if v is None else f"{v:.8e}" if isinstance(v, float) else str(v)
+
+
+def coefficient_table(fits: dict, paper: dict | None = None) -> tuple[list[str], list[list]]:
+    """Table 2 layout: one row per harmonic i; columns a_i, b_i, amplitude per fit (+ paper)."""
+    header, cols = ["i"], []
+    for label, fit in fits.items():
+        header += [f"{label}_a_i", f"{label}_b_i", f"{label}_amplitude"]
+        cols.append(fit.table())
+    order = max(len(c) for c in cols)
+    if paper:
+        header += ["paper_a_i", "paper_b_i", "paper_amplitude"]
+    rows = []
+    for i in range(order):
+        row: list[Any] = [i]
+        for c in cols:
+            r = c[i] if i < len(c) else {"a_i": None, "b_i": None, "amplitude": None}
+            row += [r["a_i"], r["b_i"], r["amplitude"]]
+        if paper:
+            a, b = paper["a"].get(i), paper["b"].get(i)
+            amp = abs(a) if i == 0 else (float(np.hypot(a, b)) if a is not None else None)
+            row += [a, b, amp]
+        rows.append(row)
+    return header, rows
+
+
+def markdown_table(header: list[str], rows: list[list]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(_fmt(v) for v in row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
+def paper_table2() -> dict | None:
+    """The paper's Table 2 if the reference file is present (repo checkout), else None."""
+    from geardyn.reference import paper_fourier_coefficients
+
+    return paper_fourier_coefficients()
+
+
+def tvms(config: dict, out: Path, mus: list[float] | None = None, order: int | None = None,
+         free_window_periods: float = 5.0) -> dict:
+    """TVMS job: curves, Table 2 coefficients, Figs. 4–5 and the components figure."""
+    t0 = time.perf_counter()
+    out = Path(out)
+    pair = GearPair.from_config(config)
+    st = config.get("stiffness", {})
+    mu_main = float(mus[0]) if mus else float(st.get("mu", 0.1))
+    order = int(order if order is not None else st.get("order", 8))
+    all_mu = sorted(set(FIG4_MU) | set(mus or []) | {mu_main})
+    ks = {mu: mesh_stiffness(pair, mu) for mu in all_mu}
+    k = ks[mu_main]
+    exact = fourier_fit(k, order)
+    free = fourier_fit(k, order, free_frequency=True, window_periods=free_window_periods)
+
+    ds = k.to_dataset()
+    ds["k_fttvms_exact"] = ("theta", exact(ds.theta.values),
+                            {"units": "N/m", "long_name": f"Fourier series, order {order}, w = z1"})
+    ds["k_fttvms_free"] = ("theta", free(ds.theta.values),
+                           {"units": "N/m", "long_name": f"Fourier fit, order {order}, w fitted"})
+    write_netcdf(ds, out / "tvms.nc")
+    theta = ds.theta.values
+    _write_csv(out / "tvms.csv", ["theta_rad", *[f"k_mu_{mu:g}_N_per_m" for mu in all_mu],
+                                  "k_fttvms_exact_N_per_m", "k_fttvms_free_N_per_m"],
+               np.column_stack([theta, *[ks[mu](theta) for mu in all_mu], exact(theta), free(theta)]))
+
+    fits = {"exact": exact, "free": free}
+    header, rows = coefficient_table(fits, paper_table2())
+    _write_csv(out / "fourier_table.csv", header, [[_fmt(v) for v in r] for r in rows])
+    (out / "fourier_table.md").write_text(
+        f"Fourier coefficients of the TVMS (μ = {mu_main:g}, order {order}); "
+        f"exact: w = {exact.w:g}; free: w = {free.w:.8f} "
+        f"({100 * free.w_relative_error:+.4f} %, fitted on {free_window_periods:g} mesh periods)"
+        + (f"; paper: w = {paper_table2()['w']:.8f}" if paper_table2() else "") + "\n\n"
+        + markdown_table(header, rows)
+    )
+
+    figures = {
+        "fig4_tvms_mu.png": plots.plot_tvms_mu({mu: ks[mu] for mu in FIG4_MU}),
+        "fig5_dtvms_vs_fttvms.png": plots.plot_dtvms_vs_fttvms(
+            k, {f"FTTVMS exact (w = {exact.w:g})": exact,
+                f"FTTVMS free fit (w = {free.w:.4f})": free}),
+        "tvms_components.png": plots.plot_components(k),
+    }
+    for name, fig in figures.items():
+        plots.save(fig, out / name)
+
+    return {
+        "contact_ratio": pair.contact_ratio,
+        "pitch_phase": pair.pitch_phase,
+        "mu": mu_main,
+        "mean_stiffness": k.mean,
+        "min_stiffness": k.min,
+        "max_stiffness": k.max,
+        "pitch_step": {f"{mu:g}": ks[mu].pitch_step for mu in all_mu},
+        "breakpoints": [b.__dict__ for b in k.breakpoints],
+        "fourier_exact": exact.summary(),
+        "fourier_free": free.summary(),
+        "files": sorted(p.name for p in out.iterdir()),
+        "wall_time_s": time.perf_counter() - t0,
+    }

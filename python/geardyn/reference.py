@@ -1,0 +1,32 @@
+"""The numbers the paper reports (copied from the paper into geardyn/data/), for comparison."""
+
+from __future__ import annotations
+
+import csv
+from functools import cache
+from pathlib import Path
+
+DATA = Path(__file__).parent / "data"
+
+
+@cache
+def paper_fourier_coefficients() -> dict:
+    """The paper's Table 2: {'w': …, 'a': {i: a_i}, 'b': {i: b_i}} (θ = pinion angle, rad)."""
+    path = DATA / "paper_table2_fttvms.csv"
+    a, b, w = {}, {}, None
+    with path.open() as fh:
+        lines = [ln for ln in fh if not ln.startswith("#") or "w =" in ln]
+    for ln in lines:
+        if ln.startswith("#") and "w =" in ln:
+            w = float(ln.split("w =")[1].split()[0].rstrip(";"))
+    for row in csv.DictReader(ln for ln in lines if not ln.startswith("#")):
+        i = int(row["i"])
+        a[i] = float(row["a_i"])
+        if row["b_i"]:
+            b[i] = float(row["b_i"])
+    return {"w": w, "a": a, "b": b}
+
+
+def paper_reported_results() -> str:
+    """The comparison table of everything the paper reports (Markdown)."""
+    return (DATA / "paper_reported_results.md").read_text()
