@@ -1,0 +1,65 @@
+"""The CLI end to end: files written, --json parseable and consistent, bad input refused."""
+
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from geardyn.cli import app
+from geardyn.io import read_netcdf
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def tvms_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tvms")
+    r = runner.invoke(app, ["tvms", "--preset", "chen2026", "--out", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    return out, json.loads(r.stdout)
+
+
+def test_tvms_writes_every_file(tvms_run):
+    out, s = tvms_run
+    for name in ("tvms.nc", "tvms.csv", "fourier_table.csv", "fourier_table.md",
+                 "fig4_tvms_mu.png", "fig5_dtvms_vs_fttvms.png", "tvms_components.png"):
+        assert (out / name).stat().st_size > 0, name
+    assert sorted(s["files"]) == sorted(p.name for p in out.iterdir())
+
+
+def test_tvms_json_summary(tvms_run):
+    out, s = tvms_run
+    assert s["contact_ratio"] == pytest.approx(1.645626, abs=1e-6)
+    assert set(s["pitch_step"]) == {"0", "0.05", "0.1", "0.15"}
+    steps = [s["pitch_step"][m] for m in ("0.05", "0.1", "0.15")]
+    assert steps == sorted(steps) and abs(s["pitch_step"]["0"]) < 1e-3
+    assert len(s["fourier_exact"]["a"]) == 8 and s["fourier_exact"]["w"] == 19
+    assert s["fourier_free"]["w"] != 19
+    ds = read_netcdf(out / "tvms.nc")  # the numbers printed are the numbers written
+    assert ds.attrs["mean_stiffness_N_per_m"] == pytest.approx(s["mean_stiffness"], rel=1e-15)
+    np.testing.assert_allclose(ds.k_mesh.max(), s["max_stiffness"], rtol=1e-3)
+
+
+def test_table_lists_ours_beside_the_papers(tvms_run):
+    out, s = tvms_run
+    lines = (out / "fourier_table.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    assert header[:4] == ["i", "exact_a_i", "exact_b_i", "exact_amplitude"]
+    assert "paper_a_i" in header and len(lines) == 1 + 9
+    row0 = dict(zip(header, lines[1].split(",")))
+    assert float(row0["paper_a_i"]) == pytest.approx(551389969.15008163)
+    assert float(row0["exact_a_i"]) == pytest.approx(s["fourier_exact"]["a0"], rel=1e-8)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--set", "pair.module=-0.002"], "module"),
+    (["--set", "pair.pinion.bore_radius=0.05"], "pinion.bore_radius"),
+    (["--preset", "nosuch"], "unknown preset"),
+    (["--mu", "0.9"], "mu"),
+    (["--set", "novalue"], "key=value"),
+])
+def test_bad_input_exits_2_with_a_message(tmp_path, args, message):
+    r = runner.invoke(app, ["tvms", "--out", str(tmp_path), *args])
+    assert r.exit_code == 2
+    assert message in r.output
