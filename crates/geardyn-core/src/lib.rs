@@ -10,6 +10,7 @@
 
 pub mod error;
 pub mod mesh;
+pub mod model;
 pub mod ode;
 
 pub use error::{Error, Result};

@@ -2,6 +2,11 @@
 
 pub mod chebyshev;
 pub mod pairs;
+pub mod provider;
 
 pub use chebyshev::Chebyshev;
 pub use pairs::{Breakpoint, BreakpointKind, PairPiece, PairStiffness};
+pub use provider::{
+    equal_share_pairs, ConstantStiffness, FourierStiffness, FrictionArms, FrictionGeometry, Mesh,
+    MeshState, PiecewiseStiffness, RectangularStiffness, Stiffness, StiffnessProvider,
+};

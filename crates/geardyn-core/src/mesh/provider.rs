@@ -1,0 +1,346 @@
+//! Stiffness providers behind one trait, and the [`Mesh`] the dynamics evaluates.
+//!
+//! All stiffnesses are dimensionless, κ = k_m / k̄ with k̄ the DTVMS mean (MODEL.md §4), as
+//! functions of the mesh phase u ∈ [0, 1) in mesh period n (u_abs = n + u; only a Fourier
+//! series whose w differs from z1 needs n). Between two consecutive breakpoints of one mesh
+//! period every provider is smooth: the integrator lands on the breakpoints as time events.
+
+use super::chebyshev::Chebyshev;
+use super::pairs::PairStiffness;
+use crate::error::{require_finite, require_positive, Error, Result};
+use std::f64::consts::TAU;
+
+/// A dimensionless mesh stiffness κ(u).
+///
+/// `mid` is a phase strictly inside the current smooth interval: κ is evaluated on *that*
+/// interval's smooth branch, continued up to and including its closing breakpoint. This is what
+/// a Runge–Kutta step ending exactly on a breakpoint needs (its last stage sits on the
+/// breakpoint and must see the left limit, not the value after the jump).
+pub trait StiffnessProvider {
+    /// κ at phase u of mesh period n, on the smooth branch that holds phase `mid`.
+    fn kappa(&self, mid: f64, n: u64, u: f64) -> f64;
+    /// Phases in [0, 1) where κ is not smooth (sorted); empty if smooth everywhere.
+    fn breakpoints(&self) -> Vec<f64>;
+}
+
+/// DTVMS: the exact piecewise pair stiffness summed over the pairs in contact, over k̄.
+#[derive(Debug, Clone)]
+pub struct PiecewiseStiffness {
+    pub pairs: PairStiffness,
+    pub scale: f64, // 1 / k̄
+}
+
+impl StiffnessProvider for PiecewiseStiffness {
+    #[inline]
+    fn kappa(&self, mid: f64, _n: u64, u: f64) -> f64 {
+        let mut k = 0.0;
+        for j in 0..self.pairs.max_pairs() {
+            if let Some(i) = self.pairs.piece_index(mid + j as f64) {
+                k += self.pairs.pieces()[i].stiffness.eval(u + j as f64);
+            }
+        }
+        k * self.scale
+    }
+    fn breakpoints(&self) -> Vec<f64> {
+        self.pairs.breakpoint_phases()
+    }
+}
+
+/// FTTVMS: κ(θ) = a0 + Σ a_i cos(i w θ) + b_i sin(i w θ) with θ = 2π (n + u) / z1 the nominal
+/// pinion angle. Coefficients already divided by k̄; `w_over_z1` = w / z1 (1 for the exact fit).
+#[derive(Debug, Clone)]
+pub struct FourierStiffness {
+    a0: f64,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    w_over_z1: f64,
+}
+
+impl FourierStiffness {
+    pub fn new(a0: f64, a: Vec<f64>, b: Vec<f64>, w_over_z1: f64) -> Result<Self> {
+        require_positive("fourier a0", a0)?;
+        require_positive("fourier w / z1", w_over_z1)?;
+        if a.len() != b.len() || a.is_empty() {
+            return Err(Error::invalid(
+                "fourier coefficients",
+                format!("need equal, non-zero numbers of a_i and b_i, got {} and {}", a.len(), b.len()),
+            ));
+        }
+        for (i, v) in a.iter().chain(b.iter()).enumerate() {
+            require_finite(&format!("fourier coefficient {i}"), *v)?;
+        }
+        Ok(Self { a0, a, b, w_over_z1 })
+    }
+}
+
+impl StiffnessProvider for FourierStiffness {
+    #[inline]
+    fn kappa(&self, _mid: f64, n: u64, u: f64) -> f64 {
+        // Phase of the fundamental; for the exact fit (w = z1) period n drops out exactly.
+        let x = if self.w_over_z1 == 1.0 { TAU * u } else { TAU * self.w_over_z1 * (n as f64 + u) };
+        let (s1, c1) = x.sin_cos();
+        // cos(i x), sin(i x) by the angle-addition recurrence: one sin_cos per evaluation.
+        let (mut c, mut s) = (c1, s1);
+        let mut k = self.a0;
+        for (ai, bi) in self.a.iter().zip(&self.b) {
+            k += ai * c + bi * s;
+            let c_next = c * c1 - s * s1;
+            s = s * c1 + c * s1;
+            c = c_next;
+        }
+        k
+    }
+    fn breakpoints(&self) -> Vec<f64> {
+        Vec::new()
+    }
+}
+
+/// Rectangular wave: κ_double on [0, ε − 1), κ_single on [ε − 1, 1) (literature models).
+#[derive(Debug, Clone)]
+pub struct RectangularStiffness {
+    pub double: f64,
+    pub single: f64,
+    pub double_fraction: f64,
+}
+
+impl RectangularStiffness {
+    pub fn new(double: f64, single: f64, double_fraction: f64) -> Result<Self> {
+        require_positive("rectangular double-contact stiffness", double)?;
+        require_positive("rectangular single-contact stiffness", single)?;
+        if !(double_fraction.is_finite() && (0.0..1.0).contains(&double_fraction)) {
+            return Err(Error::invalid(
+                "rectangular double_fraction",
+                format!("must be in [0, 1), got {double_fraction}"),
+            ));
+        }
+        Ok(Self { double, single, double_fraction })
+    }
+}
+
+impl StiffnessProvider for RectangularStiffness {
+    #[inline]
+    fn kappa(&self, mid: f64, _n: u64, _u: f64) -> f64 {
+        if mid < self.double_fraction {
+            self.double
+        } else {
+            self.single
+        }
+    }
+    fn breakpoints(&self) -> Vec<f64> {
+        if self.double_fraction > 0.0 {
+            vec![0.0, self.double_fraction]
+        } else {
+            Vec::new()
+        }
+    }
+}
+
+/// Constant κ.
+#[derive(Debug, Clone)]
+pub struct ConstantStiffness(pub f64);
+
+impl StiffnessProvider for ConstantStiffness {
+    #[inline]
+    fn kappa(&self, _mid: f64, _n: u64, _u: f64) -> f64 {
+        self.0
+    }
+    fn breakpoints(&self) -> Vec<f64> {
+        Vec::new()
+    }
+}
+
+/// The providers, statically dispatched (the hot loop avoids virtual calls).
+#[derive(Debug, Clone)]
+pub enum Stiffness {
+    Piecewise(PiecewiseStiffness),
+    Fourier(FourierStiffness),
+    Rectangular(RectangularStiffness),
+    Constant(ConstantStiffness),
+}
+
+impl StiffnessProvider for Stiffness {
+    #[inline]
+    fn kappa(&self, mid: f64, n: u64, u: f64) -> f64 {
+        match self {
+            Stiffness::Piecewise(s) => s.kappa(mid, n, u),
+            Stiffness::Fourier(s) => s.kappa(mid, n, u),
+            Stiffness::Rectangular(s) => s.kappa(mid, n, u),
+            Stiffness::Constant(s) => s.kappa(mid, n, u),
+        }
+    }
+    fn breakpoints(&self) -> Vec<f64> {
+        match self {
+            Stiffness::Piecewise(s) => s.breakpoints(),
+            Stiffness::Fourier(s) => s.breakpoints(),
+            Stiffness::Rectangular(s) => s.breakpoints(),
+            Stiffness::Constant(s) => s.breakpoints(),
+        }
+    }
+}
+
+/// Where the pairs are and how they share the load, for friction (MODEL.md §2, §4).
+///
+/// Pair j at pair coordinate q carries the share w_j = k_j / Σ k of the mesh force (damping is
+/// shared in proportion to k_j too, MODEL.md §4), has friction direction λ_j, and contact
+/// positions ρ1 = ρ_s + q p_b, ρ2 = T1T2 − ρ1 [m]. The shares come from the exact pair
+/// stiffness whatever the stiffness provider: which tooth carries the load is geometry.
+#[derive(Debug, Clone)]
+pub struct FrictionGeometry {
+    pub pairs: PairStiffness,
+    pub rho_start: f64,
+    pub base_pitch: f64,
+    pub loa_length: f64,
+}
+
+impl FrictionGeometry {
+    pub fn new(pairs: PairStiffness, rho_start: f64, base_pitch: f64, loa_length: f64) -> Result<Self> {
+        require_positive("rho_start", rho_start)?;
+        require_positive("base_pitch", base_pitch)?;
+        require_positive("loa_length", loa_length)?;
+        let rho_end = rho_start + pairs.contact_ratio() * base_pitch;
+        if rho_end >= loa_length {
+            return Err(Error::invalid(
+                "loa_length",
+                format!("contact ends at ρ = {rho_end} m, beyond the line of action {loa_length} m"),
+            ));
+        }
+        Ok(Self { pairs, rho_start, base_pitch, loa_length })
+    }
+}
+
+/// Friction lever sums at one instant: Σ_j w_j λ_j ρ1,j and Σ_j w_j λ_j ρ2,j [m].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct FrictionArms {
+    pub pinion: f64,
+    pub gear: f64,
+}
+
+/// What the model needs from the mesh at one instant.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct MeshState {
+    pub kappa: f64,
+    pub arms: FrictionArms,
+}
+
+/// Stiffness + friction geometry, with the union of their breakpoints per mesh period.
+#[derive(Debug, Clone)]
+pub struct Mesh {
+    pub stiffness: Stiffness,
+    pub friction: Option<FrictionGeometry>,
+    breakpoints: Vec<f64>,
+}
+
+impl Mesh {
+    pub fn new(stiffness: Stiffness, friction: Option<FrictionGeometry>) -> Self {
+        let mut bp = stiffness.breakpoints();
+        if let Some(f) = &friction {
+            bp.extend(f.pairs.breakpoint_phases());
+        }
+        bp.push(0.0); // the period start is always an event (local time restarts there)
+        bp.sort_by(f64::total_cmp);
+        bp.dedup_by(|a, b| (*a - *b).abs() < 1e-14);
+        Self { stiffness, friction, breakpoints: bp }
+    }
+
+    /// Sorted distinct phases in [0, 1), starting with 0.
+    pub fn breakpoints(&self) -> &[f64] {
+        &self.breakpoints
+    }
+
+    /// κ and friction arms at phase u of mesh period n, on the smooth branch holding `mid`.
+    #[inline]
+    pub fn eval(&self, mid: f64, n: u64, u: f64) -> MeshState {
+        MeshState { kappa: self.stiffness.kappa(mid, n, u), arms: self.arms(mid, u) }
+    }
+
+    /// κ alone (the friction arms are not needed when μ = 0).
+    #[inline]
+    pub fn stiffness_kappa(&self, mid: f64, n: u64, u: f64) -> f64 {
+        self.stiffness.kappa(mid, n, u)
+    }
+
+    /// Load-share-weighted friction arms Σ w_j λ_j ρ_i,j at phase u (branch holding `mid`).
+    #[inline]
+    pub fn arms(&self, mid: f64, u: f64) -> FrictionArms {
+        let Some(f) = &self.friction else { return FrictionArms::default() };
+        let (mut ksum, mut a1, mut a2) = (0.0, 0.0, 0.0);
+        for j in 0..f.pairs.max_pairs() {
+            let jf = j as f64;
+            if let Some(i) = f.pairs.piece_index(mid + jf) {
+                let piece = &f.pairs.pieces()[i];
+                let q = u + jf;
+                let k = piece.stiffness.eval(q);
+                let rho1 = f.rho_start + q * f.base_pitch;
+                ksum += k;
+                a1 += k * piece.friction_sign * rho1;
+                a2 += k * piece.friction_sign * (f.loa_length - rho1);
+            }
+        }
+        FrictionArms { pinion: a1 / ksum, gear: a2 / ksum }
+    }
+}
+
+/// Build a Chebyshev-free constant pair description (equal shares) for literature cases that
+/// need friction without a computed TVMS: each pair stiffness 1 over [0, ε).
+pub fn equal_share_pairs(contact_ratio: f64, pitch_phase: f64) -> Result<PairStiffness> {
+    use super::pairs::PairPiece;
+    let one = |lo: f64, hi: f64, s: f64| -> Result<PairPiece> {
+        Ok(PairPiece { stiffness: Chebyshev::new(lo, hi, vec![1.0])?, friction_sign: s })
+    };
+    let pieces = if pitch_phase > 0.0 && pitch_phase < contact_ratio {
+        vec![one(0.0, pitch_phase, -1.0)?, one(pitch_phase, contact_ratio, 1.0)?]
+    } else {
+        vec![one(0.0, contact_ratio, if pitch_phase <= 0.0 { 1.0 } else { -1.0 })?]
+    };
+    PairStiffness::new(pieces, contact_ratio)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fourier_recurrence_matches_direct_sum() {
+        let f = FourierStiffness::new(1.0, vec![0.3, -0.1, 0.05], vec![0.2, 0.07, -0.02], 0.99).unwrap();
+        for &(n, u) in &[(0u64, 0.0), (3, 0.37), (1000, 0.91)] {
+            let x = TAU * 0.99 * (n as f64 + u);
+            let direct = 1.0 + 0.3 * x.cos() + 0.2 * x.sin() - 0.1 * (2.0 * x).cos()
+                + 0.07 * (2.0 * x).sin()
+                + 0.05 * (3.0 * x).cos()
+                - 0.02 * (3.0 * x).sin();
+            assert!((f.kappa(0.5, n, u) - direct).abs() < 1e-12, "{n} {u}");
+        }
+    }
+
+    #[test]
+    fn exact_fourier_is_periodic_in_the_mesh_period() {
+        let f = FourierStiffness::new(1.0, vec![0.3], vec![0.2], 1.0).unwrap();
+        assert_eq!(f.kappa(0.5, 0, 0.3), f.kappa(0.5, 12345, 0.3));
+    }
+
+    #[test]
+    fn rectangular_wave_and_breakpoints() {
+        let r = RectangularStiffness::new(1.2, 0.8, 0.6).unwrap();
+        assert_eq!(r.kappa(0.3, 0, 0.59), 1.2);
+        assert_eq!(r.kappa(0.3, 0, 0.6), 1.2); // left limit on the closing breakpoint
+        assert_eq!(r.kappa(0.8, 0, 0.6), 0.8);
+        assert_eq!(r.breakpoints(), vec![0.0, 0.6]);
+        assert!(RectangularStiffness::new(1.2, 0.8, 1.0).is_err());
+        assert!(RectangularStiffness::new(-1.0, 0.8, 0.5).is_err());
+    }
+
+    #[test]
+    fn friction_arms_weight_pairs_by_stiffness() {
+        // two pairs with equal stiffness in double contact: arms are the mean of λ ρ
+        let pairs = equal_share_pairs(1.6, 0.8).unwrap();
+        let geo = FrictionGeometry::new(pairs, 0.001, 0.005, 0.02).unwrap();
+        let mesh = Mesh::new(Stiffness::Constant(ConstantStiffness(1.0)), Some(geo));
+        let s = mesh.eval(0.3, 0, 0.1);
+        // pair 0 at q = 0.1 (λ = −1, ρ1 = 1.5 mm), pair 1 at q = 1.1 (λ = +1, ρ1 = 6.5 mm)
+        assert!((s.arms.pinion - 0.5 * (-0.0015 + 0.0065)).abs() < 1e-15);
+        assert!((s.arms.gear - 0.5 * (-(0.02 - 0.0015) + (0.02 - 0.0065))).abs() < 1e-15);
+        let bp = mesh.breakpoints();
+        assert_eq!(bp.len(), 3);
+        assert!(bp[0] == 0.0 && (bp[1] - 0.6).abs() < 1e-15 && (bp[2] - 0.8).abs() < 1e-15);
+    }
+}

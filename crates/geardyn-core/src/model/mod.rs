@@ -1,0 +1,386 @@
+//! The gear-bearing system of MODEL.md §4 in dimensionless form, with its three contact modes.
+//!
+//! Time τ = ω_n t, lengths over b_c, forces over k̄ b_c. The solver runs in *local* time
+//! τ ∈ [0, T], T = 2π/Ω, restarting at 0 each mesh period (the vector field is T-periodic), so
+//! that event times keep full precision over 10⁵ periods; absolute time is n·T + τ.
+//!
+//! Forms (state layouts), all sharing the mesh force of [`GearModel::contact`]:
+//! * [`Torsional`] (N = 2): rigid bearings, x only — the single-DOF model of Kahraman & Singh;
+//! * [`Bearing3`] (N = 6): y1, y2, x — the paper's "three-DOF" model (rigid rotation removed);
+//! * [`Bearing4`] (N = 8): y1, y2, s1 = Rb1θ1, s2 = Rb2θ2 (nominal rotation removed), for
+//!   verification: δ(t) must equal the 3-DOF one.
+
+pub mod simulate;
+
+use crate::error::{require_finite, require_nonnegative, require_positive, Error, Result};
+use crate::mesh::{FrictionArms, Mesh};
+use crate::ode::OdeSystem;
+use std::f64::consts::TAU;
+use std::marker::PhantomData;
+
+/// Contact state of the tooth pair.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum Mode {
+    /// δ > b: drive-side contact, g = δ − b.
+    Drive = 0,
+    /// |δ| ≤ b: no contact, no mesh force.
+    Separated = 1,
+    /// δ < −b: back-side contact, g = δ + b.
+    Back = 2,
+}
+
+impl Mode {
+    pub fn from_delta(delta: f64, b: f64) -> Mode {
+        if delta > b {
+            Mode::Drive
+        } else if delta < -b {
+            Mode::Back
+        } else {
+            Mode::Separated
+        }
+    }
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// One harmonic of the static transmission error e(τ) = Σ A cos(r Ω τ + ψ) (over b_c).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Harmonic {
+    pub order: f64,
+    pub amplitude: f64,
+    pub phase: f64,
+}
+
+/// Dimensionless parameters (built and documented in geardyn.system on the Python side).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Params {
+    /// m_e / m_i: how the mesh force accelerates each gear centre.
+    pub mass_ratio: [f64; 2],
+    /// k_i / (m_i ω_n²).
+    pub bearing_stiffness: [f64; 2],
+    /// c_i / (m_i ω_n).
+    pub bearing_damping: [f64; 2],
+    /// F_b,i / (m_i ω_n² b_c): bearing preload accelerations (+ on gear 1, − on gear 2).
+    pub preload: [f64; 2],
+    /// 2 ζ_m: the mesh damping force is 2ζ_m δ' (in contact).
+    pub mesh_damping: f64,
+    /// W / (k̄ b_c): static normal load, W = T1 / Rb1.
+    pub load: f64,
+    /// b / b_c.
+    pub half_backlash: f64,
+    /// Coefficient of friction.
+    pub mu: f64,
+    /// m_e Rb_i / I_i [1/m]: friction torque → acceleration of the relative coordinate.
+    pub arm_coef: [f64; 2],
+    /// m_e Rb_i² / I_i (sums to 1): load and mesh force → acceleration of s_i (4-DOF form).
+    pub rot_coef: [f64; 2],
+    /// Static transmission error harmonics (orders of the mesh frequency).
+    pub te: Vec<Harmonic>,
+}
+
+impl Params {
+    pub fn validate(&self) -> Result<()> {
+        for i in 0..2 {
+            require_positive(&format!("mass_ratio[{i}]"), self.mass_ratio[i])?;
+            require_nonnegative(&format!("bearing_stiffness[{i}]"), self.bearing_stiffness[i])?;
+            require_nonnegative(&format!("bearing_damping[{i}]"), self.bearing_damping[i])?;
+            require_finite(&format!("preload[{i}]"), self.preload[i])?;
+            require_nonnegative(&format!("arm_coef[{i}]"), self.arm_coef[i])?;
+            require_positive(&format!("rot_coef[{i}]"), self.rot_coef[i])?;
+        }
+        if ((self.rot_coef[0] + self.rot_coef[1]) - 1.0).abs() > 1e-9 {
+            return Err(Error::invalid(
+                "rot_coef",
+                format!("must sum to 1 (m_e = 1/Σ Rb²/I), got {:?}", self.rot_coef),
+            ));
+        }
+        require_nonnegative("mesh_damping", self.mesh_damping)?;
+        require_finite("load", self.load)?;
+        require_positive("half_backlash", self.half_backlash)?;
+        require_nonnegative("mu", self.mu)?;
+        if self.mu > 0.5 {
+            return Err(Error::invalid("mu", format!("must be in [0, 0.5], got {}", self.mu)));
+        }
+        for (i, h) in self.te.iter().enumerate() {
+            require_positive(&format!("te[{i}].order"), h.order)?;
+            require_finite(&format!("te[{i}].amplitude"), h.amplitude)?;
+            require_finite(&format!("te[{i}].phase"), h.phase)?;
+        }
+        Ok(())
+    }
+}
+
+/// The mesh force and what depends on it, at one instant.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Contact {
+    pub delta: f64,
+    pub ddelta: f64,
+    /// Mesh force f = κ g + 2ζ_m δ' in contact, 0 when separated.
+    pub force: f64,
+    pub kappa: f64,
+    /// g = δ ∓ b in contact, 0 separated.
+    pub gap: f64,
+    /// σ = +1 drive side, −1 back side, 0 separated: friction has magnitude μ|F| and the
+    /// direction λ of the drive-side sliding (MODEL.md §4; docs/dynamics.md).
+    pub sigma: f64,
+    pub arms: FrictionArms,
+    pub te_rate: f64,
+}
+
+/// A state layout of the model: which components make δ, and the accelerations.
+pub trait Form<const N: usize>: Copy + Default + Send + Sync {
+    /// δ + e = Σ DELTA_i y_i and δ' + e' = Σ DDELTA_i y_i.
+    const DELTA: [f64; N];
+    const DDELTA: [f64; N];
+    const NAME: &'static str;
+    fn accelerations(p: &Params, y: &[f64; N], c: &Contact, dy: &mut [f64; N]);
+    /// Kinetic + bearing potential energy (mass-weighted by 1/m_e), for the work balance.
+    fn energy(p: &Params, y: &[f64; N]) -> f64;
+    /// Power of the load and preloads, and of friction on the relative motion (see Power).
+    fn external_powers(p: &Params, y: &[f64; N], c: &Contact) -> (f64, f64, f64);
+}
+
+/// Powers at one instant (dimensionless, per m_e): d(energy)/dτ = load + te + parametric −
+/// bearing − mesh − friction, exactly, in every mode (docs/dynamics.md, "work balance").
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Power {
+    pub load: f64,
+    pub te: f64,
+    pub parametric: f64,
+    pub bearing: f64,
+    pub mesh: f64,
+    pub friction: f64,
+}
+
+impl Power {
+    pub fn of<const N: usize, F: Form<N>>(p: &Params, y: &[f64; N], c: &Contact) -> Power {
+        let (load, bearing, friction) = F::external_powers(p, y, c);
+        let in_contact = c.sigma != 0.0;
+        Power {
+            load,
+            te: -c.force * c.te_rate,
+            parametric: -c.kappa * c.gap * c.ddelta,
+            bearing,
+            mesh: if in_contact { p.mesh_damping * c.ddelta * c.ddelta } else { 0.0 },
+            friction,
+        }
+    }
+    pub fn as_array(&self) -> [f64; 6] {
+        [self.load, self.te, self.parametric, self.bearing, self.mesh, self.friction]
+    }
+}
+
+/// Bearing dissipation Σ (m_i/m_e) c_i/(m_i ω_n) y_i'² and preload power, for y_i' = v.
+#[inline]
+fn bearing_terms(p: &Params, v: [f64; 2]) -> (f64, f64) {
+    let m = [1.0 / p.mass_ratio[0], 1.0 / p.mass_ratio[1]];
+    let diss = m[0] * p.bearing_damping[0] * v[0] * v[0] + m[1] * p.bearing_damping[1] * v[1] * v[1];
+    let pre = m[0] * p.preload[0] * v[0] - m[1] * p.preload[1] * v[1];
+    (diss, pre)
+}
+
+#[inline]
+fn bearing_energy(p: &Params, x: [f64; 2], v: [f64; 2]) -> f64 {
+    let m = [1.0 / p.mass_ratio[0], 1.0 / p.mass_ratio[1]];
+    0.5 * (m[0] * (v[0] * v[0] + p.bearing_stiffness[0] * x[0] * x[0])
+        + m[1] * (v[1] * v[1] + p.bearing_stiffness[1] * x[1] * x[1]))
+}
+
+/// Rigid bearings: y = [x, x'] (Kahraman & Singh's torsional model, with friction if μ > 0).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Torsional;
+
+/// y = [y1, y2, x, y1', y2', x'] (MODEL.md §4, the solved 3-DOF system).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Bearing3;
+
+/// y = [y1, y2, s1, s2, y1', y2', s1', s2'] with s_i = Rb_i θ_i − nominal, over b_c.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Bearing4;
+
+/// Friction acceleration of the relative coordinate per unit μ σ f:
+/// Σ_j w_j λ_j (m_e Rb1 ρ1,j / I1 + m_e Rb2 ρ2,j / I2).
+#[inline]
+fn friction_lever(p: &Params, c: &Contact) -> f64 {
+    p.arm_coef[0] * c.arms.pinion + p.arm_coef[1] * c.arms.gear
+}
+
+impl Form<2> for Torsional {
+    const DELTA: [f64; 2] = [1.0, 0.0];
+    const DDELTA: [f64; 2] = [0.0, 1.0];
+    const NAME: &'static str = "torsional";
+    #[inline]
+    fn accelerations(p: &Params, y: &[f64; 2], c: &Contact, dy: &mut [f64; 2]) {
+        dy[0] = y[1];
+        dy[1] = p.load - c.force - p.mu * c.sigma * c.force * friction_lever(p, c);
+    }
+    fn energy(_p: &Params, y: &[f64; 2]) -> f64 {
+        0.5 * y[1] * y[1]
+    }
+    fn external_powers(p: &Params, y: &[f64; 2], c: &Contact) -> (f64, f64, f64) {
+        (p.load * y[1], 0.0, p.mu * c.sigma * c.force * friction_lever(p, c) * y[1])
+    }
+}
+
+impl Form<6> for Bearing3 {
+    const DELTA: [f64; 6] = [1.0, -1.0, 1.0, 0.0, 0.0, 0.0];
+    const DDELTA: [f64; 6] = [0.0, 0.0, 0.0, 1.0, -1.0, 1.0];
+    const NAME: &'static str = "bearing3";
+    #[inline]
+    fn accelerations(p: &Params, y: &[f64; 6], c: &Contact, dy: &mut [f64; 6]) {
+        let f = c.force;
+        dy[0] = y[3];
+        dy[1] = y[4];
+        dy[2] = y[5];
+        dy[3] = -p.bearing_damping[0] * y[3] - p.bearing_stiffness[0] * y[0] - p.mass_ratio[0] * f
+            + p.preload[0];
+        dy[4] = -p.bearing_damping[1] * y[4] - p.bearing_stiffness[1] * y[1] + p.mass_ratio[1] * f
+            - p.preload[1];
+        dy[5] = p.load - f - p.mu * c.sigma * f * friction_lever(p, c);
+    }
+    fn energy(p: &Params, y: &[f64; 6]) -> f64 {
+        bearing_energy(p, [y[0], y[1]], [y[3], y[4]]) + 0.5 * y[5] * y[5]
+    }
+    fn external_powers(p: &Params, y: &[f64; 6], c: &Contact) -> (f64, f64, f64) {
+        let (diss, pre) = bearing_terms(p, [y[3], y[4]]);
+        (p.load * y[5] + pre, diss, p.mu * c.sigma * c.force * friction_lever(p, c) * y[5])
+    }
+}
+
+impl Form<8> for Bearing4 {
+    const DELTA: [f64; 8] = [1.0, -1.0, 1.0, -1.0, 0.0, 0.0, 0.0, 0.0];
+    const DDELTA: [f64; 8] = [0.0, 0.0, 0.0, 0.0, 1.0, -1.0, 1.0, -1.0];
+    const NAME: &'static str = "bearing4";
+    #[inline]
+    fn accelerations(p: &Params, y: &[f64; 8], c: &Contact, dy: &mut [f64; 8]) {
+        let f = c.force;
+        let fr = p.mu * c.sigma * f;
+        dy[..4].copy_from_slice(&[y[4], y[5], y[6], y[7]]);
+        dy[4] = -p.bearing_damping[0] * y[4] - p.bearing_stiffness[0] * y[0] - p.mass_ratio[0] * f
+            + p.preload[0];
+        dy[5] = -p.bearing_damping[1] * y[5] - p.bearing_stiffness[1] * y[1] + p.mass_ratio[1] * f
+            - p.preload[1];
+        // I1 θ1'' = T1 − Rb1 F + T_f1, T_f1 = −μσ Σ λ_j F_j ρ1,j; I2 θ2'' = −T2 + Rb2 F + T_f2.
+        dy[6] = p.rot_coef[0] * (p.load - f) - fr * p.arm_coef[0] * c.arms.pinion;
+        dy[7] = p.rot_coef[1] * (f - p.load) + fr * p.arm_coef[1] * c.arms.gear;
+    }
+    fn energy(p: &Params, y: &[f64; 8]) -> f64 {
+        bearing_energy(p, [y[0], y[1]], [y[4], y[5]])
+            + 0.5 * (y[6] * y[6] / p.rot_coef[0] + y[7] * y[7] / p.rot_coef[1])
+    }
+    fn external_powers(p: &Params, y: &[f64; 8], c: &Contact) -> (f64, f64, f64) {
+        let (diss, pre) = bearing_terms(p, [y[4], y[5]]);
+        let fr = p.mu * c.sigma * c.force;
+        // friction torques on the rotation fluctuations: (m_e Rb_i / I_i) / (m_e Rb_i² / I_i) = 1/Rb_i
+        let friction = fr
+            * (p.arm_coef[0] / p.rot_coef[0] * c.arms.pinion * y[6]
+                - p.arm_coef[1] / p.rot_coef[1] * c.arms.gear * y[7]);
+        (p.load * (y[6] - y[7]) + pre, diss, friction)
+    }
+}
+
+/// The model as an ODE system in one mode, on one smooth interval of one mesh period.
+///
+/// The driver ([`simulate`]) owns it and updates `mode`, `period_index` and `mid` at events;
+/// `blind` makes the RHS pick mode and interval from the state itself (the paper's way, for the
+/// fixed-step RK4 reference that steps over events without locating them).
+#[derive(Debug, Clone)]
+pub struct GearModel<'a, F> {
+    pub params: &'a Params,
+    pub mesh: &'a Mesh,
+    omega: f64,
+    period: f64,
+    pub mode: Mode,
+    pub period_index: u64,
+    /// A phase strictly inside the current smooth interval (selects the stiffness branch).
+    pub mid: f64,
+    pub blind: bool,
+    form: PhantomData<F>,
+}
+
+impl<'a, F> GearModel<'a, F> {
+    pub fn new(params: &'a Params, mesh: &'a Mesh, omega: f64) -> Result<Self> {
+        params.validate()?;
+        if !(omega.is_finite() && omega > 0.0 && omega <= 1e3) {
+            return Err(Error::invalid("omega", format!("must be in (0, 1000], got {omega}")));
+        }
+        Ok(Self {
+            params,
+            mesh,
+            omega,
+            period: TAU / omega,
+            mode: Mode::Drive,
+            period_index: 0,
+            mid: 0.5 * mesh.breakpoints().get(1).copied().unwrap_or(1.0),
+            blind: false,
+            form: PhantomData,
+        })
+    }
+
+    pub fn omega(&self) -> f64 {
+        self.omega
+    }
+
+    /// Mesh period T = 2π/Ω in τ.
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+
+    /// e and e' at local time τ (phase u = τ/T).
+    #[inline]
+    pub fn transmission_error(&self, u: f64) -> (f64, f64) {
+        let (mut e, mut de) = (0.0, 0.0);
+        for h in &self.params.te {
+            let (s, c) = (TAU * h.order * u + h.phase).sin_cos();
+            e += h.amplitude * c;
+            de -= h.amplitude * h.order * self.omega * s;
+        }
+        (e, de)
+    }
+
+    /// δ, δ', the mesh force and the friction quantities at local time τ.
+    #[inline]
+    pub fn contact<const N: usize>(&self, tau: f64, y: &[f64; N]) -> Contact
+    where
+        F: Form<N>,
+    {
+        let u = tau / self.period;
+        let (e, de) = self.transmission_error(u);
+        let mut delta = -e;
+        let mut ddelta = -de;
+        for i in 0..N {
+            delta += F::DELTA[i] * y[i];
+            ddelta += F::DDELTA[i] * y[i];
+        }
+        let b = self.params.half_backlash;
+        let (mode, mid) = if self.blind {
+            (Mode::from_delta(delta, b), u.clamp(0.0, 1.0 - 1e-16))
+        } else {
+            (self.mode, self.mid)
+        };
+        let (gap, sigma) = match mode {
+            Mode::Drive => (delta - b, 1.0),
+            Mode::Back => (delta + b, -1.0),
+            Mode::Separated => {
+                return Contact { delta, ddelta, te_rate: de, ..Contact::default() };
+            }
+        };
+        let kappa = self.mesh.stiffness_kappa(mid, self.period_index, u);
+        let arms = if self.params.mu > 0.0 { self.mesh.arms(mid, u) } else { FrictionArms::default() };
+        let force = kappa * gap + self.params.mesh_damping * ddelta;
+        Contact { delta, ddelta, force, kappa, gap, sigma, arms, te_rate: de }
+    }
+}
+
+impl<const N: usize, F: Form<N>> OdeSystem<N> for GearModel<'_, F> {
+    #[inline]
+    fn rhs(&self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
+        let c = self.contact(t, y);
+        F::accelerations(self.params, y, &c, dy);
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,534 @@
+//! The event-driven driver: integrates the model through its time and state events.
+//!
+//! Per mesh period the time events are the stiffness/friction breakpoints and the
+//! stroboscopic phase; the stepper lands on each exactly, switches the smooth branch and
+//! restarts. Within a smooth interval, after every accepted step the contact-mode event
+//! functions (δ ∓ b) are scanned on the dense output; the first crossing is located to
+//! ~1e-12 in time, the step is cut there, the mode switched and the method restarted.
+//! With `Method::Rk4Blind` none of this happens: fixed steps, mode and branch taken from the
+//! state inside the RHS (the paper's Runge–Kutta), crossings only interpolated for statistics.
+
+use super::{Contact, Form, GearModel, Mode, Power};
+use crate::error::{Error, Result};
+use crate::ode::{first_crossing, time_tol, Dopri5, Limits, Rk4, Stats, Stepper, Tolerances};
+
+/// Contact events, as logged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum EventKind {
+    /// Drive side → separated (the paper's Poincaré section, Eq. 24).
+    ContactLoss = 0,
+    /// Separated → drive side.
+    DriveImpact = 1,
+    /// Separated → back side.
+    BackImpact = 2,
+    /// Back side → separated.
+    BackRelease = 3,
+}
+
+impl EventKind {
+    pub const ALL: [EventKind; 4] =
+        [EventKind::ContactLoss, EventKind::DriveImpact, EventKind::BackImpact, EventKind::BackRelease];
+    pub fn name(self) -> &'static str {
+        match self {
+            EventKind::ContactLoss => "contact_loss",
+            EventKind::DriveImpact => "drive_impact",
+            EventKind::BackImpact => "back_impact",
+            EventKind::BackRelease => "back_release",
+        }
+    }
+    fn between(from: Mode, to: Mode) -> EventKind {
+        match (from, to) {
+            (Mode::Drive, _) => EventKind::ContactLoss,
+            (Mode::Back, _) => EventKind::BackRelease,
+            (Mode::Separated, Mode::Drive) => EventKind::DriveImpact,
+            (Mode::Separated, _) => EventKind::BackImpact,
+        }
+    }
+}
+
+/// Integration method.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Method {
+    /// Dormand–Prince 5(4), exact time events, located state events.
+    Dopri5 { rtol: f64, atol: f64 },
+    /// Classical RK4 with fixed steps (T / steps_per_period), exact time events, state events
+    /// located on its Hermite dense output.
+    Rk4Events { steps_per_period: u32 },
+    /// Classical RK4 with fixed steps stepping blindly over every event (the paper's method).
+    Rk4Blind { steps_per_period: u32 },
+}
+
+/// What to integrate and record.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Options {
+    /// Mesh periods integrated and discarded first.
+    pub transient: u64,
+    /// Mesh periods recorded after the transient.
+    pub periods: u64,
+    /// Uniform samples of the state per recorded period (0: none).
+    pub samples_per_period: u32,
+    /// Phase of the stroboscopic section in [0, 1) (0: the start of each mesh period).
+    pub strobe_phase: f64,
+    pub method: Method,
+    /// Keep every recorded event with its state (the contact-loss section needs them).
+    pub record_events: bool,
+    /// Integrate the work balance over the recorded span.
+    pub energy: bool,
+    /// Budget of steps for the whole run.
+    pub max_steps: u64,
+    /// Largest step as a fraction of the mesh period (keeps event scanning reliable).
+    pub max_step_fraction: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            transient: 0,
+            periods: 1,
+            samples_per_period: 0,
+            strobe_phase: 0.0,
+            method: Method::Dopri5 { rtol: 1e-8, atol: 1e-10 },
+            record_events: false,
+            energy: false,
+            max_steps: 2_000_000_000,
+            max_step_fraction: 0.25,
+        }
+    }
+}
+
+impl Options {
+    pub fn validate(&self) -> Result<()> {
+        if self.periods == 0 {
+            return Err(Error::invalid("periods", "must be ≥ 1"));
+        }
+        if self.transient.checked_add(self.periods).is_none_or(|n| n > 1 << 40) {
+            return Err(Error::invalid("periods", "transient + periods is too large"));
+        }
+        if !(self.strobe_phase.is_finite() && (0.0..1.0).contains(&self.strobe_phase)) {
+            return Err(Error::invalid(
+                "strobe_phase",
+                format!("must be in [0, 1), got {}", self.strobe_phase),
+            ));
+        }
+        if !(self.max_step_fraction > 0.0 && self.max_step_fraction <= 1.0) {
+            return Err(Error::invalid("max_step_fraction", "must be in (0, 1]"));
+        }
+        match self.method {
+            Method::Dopri5 { rtol, atol } => {
+                Tolerances::new(rtol, atol)?;
+            }
+            Method::Rk4Events { steps_per_period } | Method::Rk4Blind { steps_per_period } => {
+                if !(4..=1 << 24).contains(&steps_per_period) {
+                    return Err(Error::invalid(
+                        "steps_per_period",
+                        format!("must be in [4, 2^24], got {steps_per_period}"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Number of derived quantities per sample: see [`Observables`].
+pub const N_OBS: usize = 7;
+
+/// Derived quantities of a sample: δ, δ', f, κ, T_f1, T_f2 (friction torques over k̄ b_c · 1 m),
+/// mode index.
+pub struct Observables;
+
+impl Observables {
+    pub const NAMES: [&'static str; N_OBS] =
+        ["delta", "ddelta", "mesh_force", "kappa", "friction_torque_pinion", "friction_torque_gear", "mode"];
+    fn of(c: &Contact, mu: f64, mode: Mode) -> [f64; N_OBS] {
+        let fr = mu * c.sigma * c.force;
+        [c.delta, c.ddelta, c.force, c.kappa, -fr * c.arms.pinion, fr * c.arms.gear, mode.index() as f64]
+    }
+}
+
+/// Work balance over the recorded span (see [`Power`]); `energy_change` is the change of
+/// the kinetic + bearing potential energy, which must equal inputs − dissipations.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Energy {
+    pub work: [f64; 6],
+    pub energy_change: f64,
+}
+
+impl Energy {
+    /// inputs (load, te, parametric) − dissipations (bearing, mesh, friction)
+    pub fn net_work(&self) -> f64 {
+        self.work[0] + self.work[1] + self.work[2] - self.work[3] - self.work[4] - self.work[5]
+    }
+}
+
+/// Everything a run produces. Times are absolute (n·T + τ), flat arrays row-major.
+#[derive(Debug, Clone, Default)]
+pub struct Output {
+    pub n_state: usize,
+    pub sample_time: Vec<f64>,
+    pub sample_state: Vec<f64>,
+    pub sample_obs: Vec<f64>,
+    pub strobe_time: Vec<f64>,
+    pub strobe_state: Vec<f64>,
+    pub event_time: Vec<f64>,
+    pub event_kind: Vec<u8>,
+    pub event_state: Vec<f64>,
+    /// Time spent in each mode (Drive, Separated, Back) over the recorded span.
+    pub mode_time: [f64; 3],
+    pub recorded_time: f64,
+    /// Recorded events per kind (EventKind order).
+    pub event_counts: [u64; 4],
+    pub stats: Stats,
+    pub final_state: Vec<f64>,
+    pub final_mode: Option<Mode>,
+    pub energy: Option<Energy>,
+}
+
+impl Output {
+    pub fn disengagement_ratio(&self) -> f64 {
+        self.mode_time[1] / self.recorded_time
+    }
+    pub fn back_side_ratio(&self) -> f64 {
+        self.mode_time[2] / self.recorded_time
+    }
+}
+
+/// Five-point Gauss–Legendre on [0, 1]: exact to degree 9 (the power integrands are products
+/// of the quartic dense output with smooth coefficients).
+const GL5: [(f64, f64); 5] = [
+    (0.046_910_077_030_668_0, 0.118_463_442_528_094_5),
+    (0.230_765_344_947_158_45, 0.239_314_335_249_683_2),
+    (0.5, 0.284_444_444_444_444_4),
+    (0.769_234_655_052_841_6, 0.239_314_335_249_683_2),
+    (0.953_089_922_969_332, 0.118_463_442_528_094_5),
+];
+
+/// Integrate the model from `y0` (local time 0 of period 0) according to `opts`.
+pub fn simulate<const N: usize, F: Form<N>>(
+    model: &mut GearModel<'_, F>,
+    y0: &[f64; N],
+    opts: &Options,
+) -> Result<Output> {
+    opts.validate()?;
+    if y0.iter().any(|v| !v.is_finite()) {
+        return Err(Error::invalid("initial_state", format!("must be finite, got {y0:?}")));
+    }
+    let period = model.period();
+    let limits = Limits { max_steps: opts.max_steps, h_min: 0.0, h_max: opts.max_step_fraction * period };
+    match opts.method {
+        Method::Dopri5 { rtol, atol } => {
+            let st = Dopri5::<N>::new(Tolerances::new(rtol, atol)?, limits)?;
+            Driver::<N, F, _>::new(model, st, opts).run(y0)
+        }
+        Method::Rk4Events { steps_per_period } => {
+            let st = Rk4::<N>::with_limits(period / steps_per_period as f64, limits)?;
+            Driver::<N, F, _>::new(model, st, opts).run(y0)
+        }
+        Method::Rk4Blind { steps_per_period } => {
+            let st = Rk4::<N>::with_limits(period / steps_per_period as f64, limits)?;
+            model.blind = true;
+            let out = Driver::<N, F, _>::new(model, st, opts).run(y0);
+            model.blind = false;
+            out
+        }
+    }
+}
+
+struct Driver<'m, 'a, const N: usize, F, St> {
+    model: &'m mut GearModel<'a, F>,
+    st: St,
+    opts: &'m Options,
+    out: Output,
+    /// Event/interval boundaries of one period as phases, ending with 1.
+    phases: Vec<f64>,
+    /// Which boundaries change the vector field (a restart is needed there).
+    is_break: Vec<bool>,
+    recording: bool,
+    next_sample: u32,
+    energy_start: f64,
+    zero_length_events: u32,
+}
+
+impl<'m, 'a, const N: usize, F: Form<N>, St: Stepper<N>> Driver<'m, 'a, N, F, St>
+where
+    GearModel<'a, F>: crate::ode::OdeSystem<N>,
+{
+    fn new(model: &'m mut GearModel<'a, F>, st: St, opts: &'m Options) -> Self {
+        // Blind stepping lands only on the period start and the stroboscopic phase.
+        let mut pts: Vec<(f64, bool)> = if model.blind {
+            vec![(0.0, true)]
+        } else {
+            model.mesh.breakpoints().iter().map(|&u| (u, true)).collect()
+        };
+        pts.push((opts.strobe_phase, false));
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut phases: Vec<f64> = Vec::new();
+        let mut is_break: Vec<bool> = Vec::new();
+        for (u, brk) in pts {
+            if let Some(last) = phases.last() {
+                if (u - last).abs() < 1e-14 {
+                    let k = is_break.len() - 1;
+                    is_break[k] |= brk;
+                    continue;
+                }
+            }
+            phases.push(u);
+            is_break.push(brk);
+        }
+        phases.push(1.0);
+        is_break.push(true);
+        let out = Output { n_state: N, ..Output::default() };
+        Self {
+            model,
+            st,
+            opts,
+            out,
+            phases,
+            is_break,
+            recording: false,
+            next_sample: 0,
+            energy_start: 0.0,
+            zero_length_events: 0,
+        }
+    }
+
+    fn abs_time(&self, tau: f64) -> f64 {
+        self.model.period_index as f64 * self.model.period() + tau
+    }
+
+    fn contact(&self, tau: f64, y: &[f64; N]) -> Contact {
+        self.model.contact(tau, y)
+    }
+
+    fn run(mut self, y0: &[f64; N]) -> Result<Output> {
+        let period = self.model.period();
+        let blind = self.model.blind;
+        let b = self.model.params.half_backlash;
+        {
+            let c = self.contact(0.0, y0);
+            self.model.mode = Mode::from_delta(c.delta, b);
+        }
+        let total = self.opts.transient + self.opts.periods;
+        let mut y = *y0;
+        for n in 0..total {
+            self.model.period_index = n;
+            if n == self.opts.transient {
+                self.recording = true;
+                self.energy_start = F::energy(self.model.params, &y);
+                if self.opts.energy {
+                    self.out.energy = Some(Energy::default());
+                }
+            }
+            self.next_sample = 0;
+            self.record_sample(0.0, &y);
+            for k in 0..self.phases.len() - 1 {
+                let (u0, u1) = (self.phases[k], self.phases[k + 1]);
+                self.model.mid = 0.5 * (u0 + u1);
+                let tau0 = u0 * period;
+                if (n == 0 && k == 0) || self.is_break[k] {
+                    self.st.reset(&*self.model, tau0, &y);
+                }
+                if self.recording && u0 == self.opts.strobe_phase {
+                    self.out.strobe_time.push(self.abs_time(tau0));
+                    self.out.strobe_state.extend_from_slice(&y);
+                }
+                let target = if k + 2 == self.phases.len() { period } else { u1 * period };
+                while self.st.t() < target {
+                    let mode_before = self.model.mode;
+                    self.st.step(&*self.model, target)?;
+                    let event = if blind { self.blind_crossing(mode_before) } else { self.find_event() };
+                    if let Some((t_ev, _)) = event {
+                        if t_ev < self.st.t() {
+                            self.st.truncate(t_ev)?;
+                        }
+                    }
+                    self.account_segment(mode_before, event);
+                    if let Some((t_ev, to)) = event {
+                        self.switch(t_ev, mode_before, to)?;
+                    }
+                }
+                y = *self.st.y();
+            }
+        }
+        if self.recording {
+            self.out.recorded_time = self.opts.periods as f64 * period;
+            if let Some(e) = self.out.energy.as_mut() {
+                e.energy_change = F::energy(self.model.params, &y) - self.energy_start;
+            }
+        }
+        self.out.stats = self.st.stats();
+        self.out.final_state = y.to_vec();
+        self.out.final_mode = Some(self.model.mode);
+        Ok(self.out)
+    }
+
+    /// δ on the dense output of the last step.
+    #[inline]
+    fn delta_at(&self, t: f64) -> f64 {
+        let e = self.model.transmission_error(t / self.model.period()).0;
+        self.st.dense_dot(t, &F::DELTA) - e
+    }
+
+    /// First contact event inside the last step, and the mode after it.
+    fn find_event(&self) -> Option<(f64, Mode)> {
+        const SAMPLES: usize = 4;
+        let (t0, t1) = (self.st.t_prev(), self.st.t());
+        let b = self.model.params.half_backlash;
+        let tol = time_tol(t1);
+        let upper = |t: f64| self.delta_at(t) - b;
+        let lower = |t: f64| self.delta_at(t) + b;
+        match self.model.mode {
+            Mode::Drive => first_crossing(upper, t0, t1, true, SAMPLES, tol).map(|t| (t, Mode::Separated)),
+            Mode::Back => first_crossing(lower, t0, t1, false, SAMPLES, tol).map(|t| (t, Mode::Separated)),
+            Mode::Separated => {
+                let up = first_crossing(upper, t0, t1, false, SAMPLES, tol);
+                let down = first_crossing(lower, t0, t1, true, SAMPLES, tol);
+                match (up, down) {
+                    (Some(a), Some(d)) if d < a => Some((d, Mode::Back)),
+                    (Some(a), _) => Some((a, Mode::Drive)),
+                    (None, Some(d)) => Some((d, Mode::Back)),
+                    (None, None) => None,
+                }
+            }
+        }
+    }
+
+    /// Blind RK4: the RHS chose the mode itself; a mode change between step ends is an
+    /// event, timed by linear interpolation of δ (statistics only; the step is not cut).
+    fn blind_crossing(&mut self, _mode_before: Mode) -> Option<(f64, Mode)> {
+        let (t0, t1) = (self.st.t_prev(), self.st.t());
+        let b = self.model.params.half_backlash;
+        let (d0, d1) = (self.delta_at(t0), self.delta_at(t1));
+        let m0 = self.model.mode;
+        let m1 = Mode::from_delta(d1, b);
+        if m0 == m1 {
+            return None;
+        }
+        // Crossed level: the surface between the two modes nearest to m0.
+        let level = match (m0, m1) {
+            (Mode::Drive, _) | (_, Mode::Drive) => b,
+            _ => -b,
+        };
+        let s = ((level - d0) / (d1 - d0)).clamp(0.0, 1.0);
+        let t = t0 + s * (t1 - t0);
+        // A jump across both surfaces in one step is logged as two events at the same time.
+        Some((t.max(t0), m1))
+    }
+
+    /// Time in mode, samples, and the work integrals over the last (possibly cut) step.
+    /// Blind RK4 steps are not cut: their time is split at the interpolated crossing.
+    fn account_segment(&mut self, mode: Mode, event: Option<(f64, Mode)>) {
+        let (t0, t1) = (self.st.t_prev(), self.st.t());
+        if !self.recording || t1 <= t0 {
+            return;
+        }
+        let split = event.map_or(t1, |e| e.0.clamp(t0, t1));
+        self.out.mode_time[mode.index()] += split - t0;
+        if let Some((_, to)) = event {
+            self.out.mode_time[to.index()] += t1 - split;
+        }
+        let period = self.model.period();
+        let spp = self.opts.samples_per_period;
+        if spp > 0 {
+            let mut buf = [0.0; N];
+            while self.next_sample < spp {
+                let ts = period * (self.next_sample as f64 / spp as f64);
+                if ts > t1 {
+                    break;
+                }
+                if ts >= t0 {
+                    self.st.dense(ts, &mut buf);
+                    self.record_sample(ts, &buf);
+                } else {
+                    self.next_sample += 1;
+                }
+            }
+        }
+        if self.opts.energy {
+            let mut acc = [0.0; 6];
+            let mut buf = [0.0; N];
+            let h = t1 - t0;
+            for (x, w) in GL5 {
+                let t = t0 + x * h;
+                self.st.dense(t, &mut buf);
+                let c = self.contact(t, &buf);
+                let p = Power::of::<N, F>(self.model.params, &buf, &c).as_array();
+                for i in 0..6 {
+                    acc[i] += w * h * p[i];
+                }
+            }
+            if let Some(e) = self.out.energy.as_mut() {
+                for i in 0..6 {
+                    e.work[i] += acc[i];
+                }
+            }
+        }
+    }
+
+    fn record_sample(&mut self, tau: f64, y: &[f64; N]) {
+        if !self.recording || self.opts.samples_per_period == 0 {
+            return;
+        }
+        let c = self.contact(tau, y);
+        let mode = if self.model.blind {
+            Mode::from_delta(c.delta, self.model.params.half_backlash)
+        } else {
+            self.model.mode
+        };
+        self.out.sample_time.push(self.abs_time(tau));
+        self.out.sample_state.extend_from_slice(y);
+        self.out.sample_obs.extend_from_slice(&Observables::of(&c, self.model.params.mu, mode));
+        self.next_sample += 1;
+    }
+
+    /// Switch mode at t_ev (the stepper already stands there, unless blind), log, restart.
+    fn switch(&mut self, t_ev: f64, from: Mode, to: Mode) -> Result<()> {
+        let kind = EventKind::between(from, to);
+        if self.model.blind {
+            // The RK4 state is not cut; log the interpolated time and the dense state there.
+            let mut buf = [0.0; N];
+            self.st.dense(t_ev, &mut buf);
+            if self.recording {
+                self.log_event(t_ev, kind, &buf);
+                // A jump over the whole gap (drive ↔ back in one step) is two events.
+                if from != Mode::Separated && to != Mode::Separated {
+                    let second = EventKind::between(Mode::Separated, to);
+                    self.log_event(t_ev, second, &buf);
+                }
+            }
+            self.model.mode = to;
+            return Ok(());
+        }
+        let y = *self.st.y();
+        if t_ev - self.st.t_prev() <= time_tol(t_ev) {
+            self.zero_length_events += 1;
+            if self.zero_length_events > 64 {
+                return Err(Error::Integration {
+                    message: "contact chattering: 64 mode switches without the time advancing \
+                              (grazing contact)"
+                        .into(),
+                    time: self.abs_time(t_ev),
+                    state: y.to_vec(),
+                });
+            }
+        } else {
+            self.zero_length_events = 0;
+        }
+        if self.recording {
+            self.log_event(t_ev, kind, &y);
+        }
+        self.model.mode = to;
+        self.st.reset(&*self.model, t_ev, &y);
+        Ok(())
+    }
+
+    fn log_event(&mut self, tau: f64, kind: EventKind, y: &[f64; N]) {
+        self.out.event_counts[kind as usize] += 1;
+        if self.opts.record_events {
+            self.out.event_time.push(self.abs_time(tau));
+            self.out.event_kind.push(kind as u8);
+            self.out.event_state.extend_from_slice(y);
+        }
+    }
+}

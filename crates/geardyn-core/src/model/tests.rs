@@ -1,0 +1,235 @@
+//! Model tests against exact references (MODEL.md §4–5; issue 3 acceptance).
+
+use super::simulate::{simulate, EventKind, Method, Options};
+use super::*;
+use crate::mesh::{ConstantStiffness, Mesh, RectangularStiffness, Stiffness};
+
+fn params(load: f64, damping: f64, te: f64) -> Params {
+    Params {
+        mass_ratio: [0.5, 0.1],
+        bearing_stiffness: [0.4, 0.3],
+        bearing_damping: [0.02, 0.01],
+        preload: [0.0, 0.0],
+        mesh_damping: damping,
+        load,
+        half_backlash: 1.0,
+        mu: 0.0,
+        arm_coef: [0.0, 0.0],
+        rot_coef: [0.7, 0.3],
+        te: if te != 0.0 { vec![Harmonic { order: 1.0, amplitude: te, phase: 0.0 }] } else { vec![] },
+    }
+}
+
+fn constant_mesh(k: f64) -> Mesh {
+    Mesh::new(Stiffness::Constant(ConstantStiffness(k)), None)
+}
+
+fn tight() -> Method {
+    Method::Dopri5 { rtol: 1e-12, atol: 1e-14 }
+}
+
+/// Free undamped dead-zone oscillator: period 2π + 4b/(A − b) (issue 3).
+#[test]
+fn dead_zone_oscillator_period() {
+    let p = params(0.0, 0.0, 0.0);
+    let mesh = constant_mesh(1.0);
+    let mut m = GearModel::<Torsional>::new(&p, &mesh, 0.7).unwrap();
+    let amp = 3.0;
+    let opts = Options { periods: 40, method: tight(), record_events: true, ..Options::default() };
+    let out = simulate(&mut m, &[amp, 0.0], &opts).unwrap();
+    let losses: Vec<f64> = out
+        .event_time
+        .iter()
+        .zip(&out.event_kind)
+        .filter(|(_, &k)| k == EventKind::ContactLoss as u8)
+        .map(|(t, _)| *t)
+        .collect();
+    assert!(losses.len() >= 5, "{losses:?}");
+    let exact = std::f64::consts::TAU + 4.0 * 1.0 / (amp - 1.0);
+    for w in losses.windows(2) {
+        assert!(((w[1] - w[0]) - exact).abs() < 1e-9, "{} vs {exact}", w[1] - w[0]);
+    }
+    // the first contact loss at π/2 exactly (x − b = (A − b) cos τ)
+    assert!((losses[0] - std::f64::consts::FRAC_PI_2).abs() < 1e-10);
+    // separated time fraction = (4b/(A−b)) / T
+    let frac = out.disengagement_ratio();
+    assert!(frac > 0.0 && (out.back_side_ratio() - 0.5 * (1.0 - frac)).abs() < 0.05);
+}
+
+/// Always in contact, constant stiffness, TE forcing: Z = δ − b obeys
+/// Z'' + cZ' + Z = W + AΩ² cos Ωτ, so max/min Z = W ± AΩ²/√((1 − Ω²)² + (cΩ)²).
+fn linear_amplitude(omega: f64, amp: f64, c: f64) -> f64 {
+    amp * omega * omega / ((1.0 - omega * omega).powi(2) + (c * omega).powi(2)).sqrt()
+}
+
+#[test]
+fn linear_steady_amplitude_matches_closed_form() {
+    let (w, a, c) = (1.0, 0.1, 0.1);
+    let p = params(w, c, a);
+    let mesh = constant_mesh(1.0);
+    for omega in [0.5, 0.9, 1.3] {
+        let mut m = GearModel::<Torsional>::new(&p, &mesh, omega).unwrap();
+        let opts = Options {
+            transient: 400,
+            periods: 1,
+            samples_per_period: 2000,
+            method: tight(),
+            ..Options::default()
+        };
+        let out = simulate(&mut m, &[w + 1.0, 0.0], &opts).unwrap();
+        let deltas: Vec<f64> = out.sample_obs.chunks(super::simulate::N_OBS).map(|o| o[0]).collect();
+        let max = deltas.iter().cloned().fold(f64::MIN, f64::max) - 1.0 - w;
+        let min = deltas.iter().cloned().fold(f64::MAX, f64::min) - 1.0 - w;
+        let r = linear_amplitude(omega, a, c);
+        // sampled extremes: 2000 samples/period put the sample within (π/2000)²/2 of the peak
+        assert!((0.5 * (max - min) - r).abs() < 2e-6 * r, "Ω={omega}: {} vs {r}", 0.5 * (max - min));
+        assert_eq!(out.disengagement_ratio(), 0.0);
+    }
+}
+
+#[test]
+fn separation_onset_at_the_exact_frequency() {
+    let (w, a, c) = (0.5, 0.1, 0.1);
+    let p = params(w, c, a);
+    let mesh = constant_mesh(1.0);
+    // AΩ²/√((1 − Ω²)² + (cΩ)²) = W: bisect the exact onset below resonance
+    let (mut lo, mut hi) = (0.3, 1.0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if linear_amplitude(mid, a, c) < w {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    let onset = 0.5 * (lo + hi);
+    // Start on the linear steady state Z = W + R cos(Ωτ − φ): near resonance an impacting
+    // attractor coexists with it (the softening backlash nonlinearity), and we test the onset
+    // of separation along the non-impacting branch.
+    let run = |omega: f64| {
+        let r = linear_amplitude(omega, a, c);
+        let phi = (c * omega).atan2(1.0 - omega * omega);
+        let y0 = [w + r * phi.cos() + 1.0 + a, r * omega * phi.sin()];
+        let mut m = GearModel::<Torsional>::new(&p, &mesh, omega).unwrap();
+        let opts = Options { transient: 100, periods: 50, method: tight(), ..Options::default() };
+        simulate(&mut m, &y0, &opts).unwrap().disengagement_ratio()
+    };
+    assert_eq!(run(onset - 1e-4), 0.0);
+    assert!(run(onset + 1e-4) > 0.0);
+}
+
+/// 2×2 transition matrix of z'' + c z' + k z = 0 over time h (underdamped), closed form.
+fn transition(k: f64, c: f64, h: f64) -> [[f64; 2]; 2] {
+    let wd = (k - 0.25 * c * c).sqrt();
+    let e = (-0.5 * c * h).exp();
+    let (s, co) = (wd * h).sin_cos();
+    [[e * (co + 0.5 * c * s / wd), e * s / wd], [-e * k * s / wd, e * (co - 0.5 * c * s / wd)]]
+}
+
+fn matmul(a: [[f64; 2]; 2], b: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
+    let mut r = [[0.0; 2]; 2];
+    for i in 0..2 {
+        for j in 0..2 {
+            r[i][j] = a[i][0] * b[0][j] + a[i][1] * b[1][j];
+        }
+    }
+    r
+}
+
+/// Rectangular-wave TVMS, always in contact: the period map is affine, so its matrix is the
+/// difference of the maps of two states, and must equal the product of the closed-form
+/// transition matrices of the two constant-stiffness intervals.
+#[test]
+fn rectangular_wave_monodromy_matches_closed_form() {
+    let (kd, ks, frac, c, omega) = (1.25, 0.8, 0.6, 0.05, 1.7);
+    let p = params(20.0, c, 0.0);
+    let mesh = Mesh::new(Stiffness::Rectangular(RectangularStiffness::new(kd, ks, frac).unwrap()), None);
+    let map = |y: [f64; 2]| -> [f64; 2] {
+        let mut m = GearModel::<Torsional>::new(&p, &mesh, omega).unwrap();
+        let out = simulate(&mut m, &y, &Options { periods: 1, method: tight(), ..Options::default() }).unwrap();
+        assert_eq!(out.disengagement_ratio(), 0.0);
+        [out.final_state[0], out.final_state[1]]
+    };
+    let base = [25.0, 0.0];
+    let p0 = map(base);
+    let e0 = map([base[0] + 1.0, base[1]]);
+    let e1 = map([base[0], base[1] + 1.0]);
+    let numeric = [[e0[0] - p0[0], e1[0] - p0[0]], [e0[1] - p0[1], e1[1] - p0[1]]];
+    let period = std::f64::consts::TAU / omega;
+    let exact = matmul(transition(ks, c, (1.0 - frac) * period), transition(kd, c, frac * period));
+    for i in 0..2 {
+        for j in 0..2 {
+            assert!((numeric[i][j] - exact[i][j]).abs() < 1e-9, "{numeric:?} vs {exact:?}");
+        }
+    }
+}
+
+fn rect_mesh() -> Mesh {
+    Mesh::new(Stiffness::Rectangular(RectangularStiffness::new(1.2, 0.8, 0.6).unwrap()), None)
+}
+
+/// Work balance: Δ(kinetic + bearing energy) = inputs − dissipations, through impacts.
+#[test]
+fn work_balance_through_impacts() {
+    let mut p = params(0.1, 0.1, 0.15);
+    p.preload = [0.01, 0.02];
+    let mesh = rect_mesh();
+    let mut m = GearModel::<Bearing3>::new(&p, &mesh, 0.95).unwrap();
+    let opts = Options { transient: 50, periods: 20, energy: true, method: tight(), ..Options::default() };
+    let out = simulate(&mut m, &[0.0, 0.0, 1.2, 0.0, 0.0, 0.0], &opts).unwrap();
+    let e = out.energy.unwrap();
+    assert!(out.event_counts[EventKind::ContactLoss as usize] > 0, "exercise impacts");
+    let scale = e.work[3] + e.work[4] + e.work[5].abs();
+    assert!((e.net_work() - e.energy_change).abs() < 1e-7 * scale, "{e:?}");
+}
+
+/// The 3-DOF and 4-DOF forms give the same δ(t).
+#[test]
+fn three_and_four_dof_forms_agree() {
+    let mut p = params(0.1, 0.1, 0.15);
+    p.mu = 0.1;
+    p.arm_coef = [30.0, 12.0];
+    let pairs = crate::mesh::equal_share_pairs(1.6, 0.87).unwrap();
+    let fric = crate::mesh::FrictionGeometry::new(pairs, 0.0013, 0.0059, 0.0229).unwrap();
+    let mesh = Mesh::new(Stiffness::Rectangular(RectangularStiffness::new(1.2, 0.8, 0.6).unwrap()), Some(fric));
+    let opts = Options { periods: 30, samples_per_period: 16, method: tight(), ..Options::default() };
+    let mut m3 = GearModel::<Bearing3>::new(&p, &mesh, 0.95).unwrap();
+    let mut m4 = GearModel::<Bearing4>::new(&p, &mesh, 0.95).unwrap();
+    let o3 = simulate(&mut m3, &[0.0, 0.0, 1.2, 0.0, 0.0, 0.0], &opts).unwrap();
+    let o4 = simulate(&mut m4, &[0.0, 0.0, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0], &opts).unwrap();
+    assert!(o3.event_counts[0] > 0);
+    for (a, b) in o3.sample_obs.chunks(7).zip(o4.sample_obs.chunks(7)) {
+        assert!((a[0] - b[0]).abs() < 1e-8, "{} vs {}", a[0], b[0]);
+    }
+}
+
+#[test]
+fn forced_failure_reports_time_and_state() {
+    let p = params(0.1, 0.1, 0.15);
+    let mesh = rect_mesh();
+    let mut m = GearModel::<Bearing3>::new(&p, &mesh, 0.95).unwrap();
+    let opts = Options { periods: 100, max_steps: 50, method: tight(), ..Options::default() };
+    match simulate(&mut m, &[0.0, 0.0, 1.2, 0.0, 0.0, 0.0], &opts) {
+        Err(Error::Integration { time, state, message }) => {
+            assert!(time > 0.0 && state.len() == 6, "{message}");
+        }
+        other => panic!("expected an integration error, got {other:?}"),
+    }
+}
+
+#[test]
+fn bad_input_refused() {
+    let mut p = params(0.1, 0.1, 0.0);
+    let mesh = rect_mesh();
+    assert!(GearModel::<Bearing3>::new(&p, &mesh, 0.0).is_err());
+    assert!(GearModel::<Bearing3>::new(&p, &mesh, f64::NAN).is_err());
+    p.mass_ratio[1] = -1.0;
+    let e = GearModel::<Bearing3>::new(&p, &mesh, 1.0).unwrap_err().to_string();
+    assert!(e.contains("mass_ratio[1]"), "{e}");
+    let p = params(0.1, 0.1, 0.0);
+    let mut m = GearModel::<Bearing3>::new(&p, &mesh, 1.0).unwrap();
+    let e = simulate(&mut m, &[f64::NAN; 6], &Options::default()).unwrap_err().to_string();
+    assert!(e.contains("initial_state"), "{e}");
+    let e = simulate(&mut m, &[0.0; 6], &Options { periods: 0, ..Options::default() }).unwrap_err();
+    assert!(e.to_string().contains("periods"));
+}

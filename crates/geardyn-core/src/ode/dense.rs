@@ -1,0 +1,167 @@
+//! The interpolant of one accepted step (dense output), shared by DOPRI5 and RK4.
+//!
+//! Both methods use the same polynomial form in θ = (t − t₀)/h, θ₁ = 1 − θ:
+//!
+//! ```text
+//! y(θ) = θ₁·y₀ + θ·y₁ + θ·θ₁·(q₀ + θ·(q₁ + θ₁·q₂))
+//! ```
+//!
+//! With q₀ = h·f₀ − (y₁ − y₀), q₁ = (y₁ − y₀) − h·f₁ − q₀ and q₂ = 0 this is the cubic Hermite
+//! interpolant of (y₀, f₀, y₁, f₁) (RK4); with q₂ = h·Σ dᵢ kᵢ it is Hairer's 4th-order continuous
+//! extension of DOPRI5 (`contd5`), which is the same expression expanded as
+//! `y₀ + θ(Δy + θ₁(q₀ + θ(q₁ + θ₁q₂)))`. The form above is used instead because it reproduces
+//! the end points bit-exactly: θ = 0 gives y₀ and θ = 1 gives y₁ (the products with 0 vanish),
+//! so `dense(t_prev) == y_prev` and `dense(t) == y` with no rounding of `y₀ + (y₁ − y₀)`.
+
+#![allow(clippy::needless_range_loop)] // fixed-size arrays, several operands per index
+
+/// Polynomial interpolant on [t0, t1] of the step that produced it. Plain data (`Copy`), so a
+/// caller may keep a copy of a step's interpolant (e.g. to sample a Poincaré section later).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DenseSegment<const N: usize> {
+    t0: f64,
+    t1: f64,
+    /// Step length used for θ; exactly `t1 − t0` as computed in floating point, so that θ(t1) = 1.
+    h: f64,
+    y0: [f64; N],
+    y1: [f64; N],
+    q0: [f64; N],
+    q1: [f64; N],
+    q2: [f64; N],
+}
+
+impl<const N: usize> DenseSegment<N> {
+    /// The degenerate segment at a single point (after a restart): evaluates to `y` at `t`.
+    pub(crate) fn point(t: f64, y: &[f64; N]) -> Self {
+        // h = 1 keeps θ finite; with y1 = y0 and q = 0 the value is y0 for any θ (exact at θ = 0).
+        Self { t0: t, t1: t, h: 1.0, y0: *y, y1: *y, q0: [0.0; N], q1: [0.0; N], q2: [0.0; N] }
+    }
+
+    /// Hermite data of a step from (t0, y0, f0) to (t1, y1, f1) of length h = t1 − t0, plus the
+    /// quartic correction `q2` (zero for the plain cubic Hermite interpolant).
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn hermite(
+        t0: f64,
+        t1: f64,
+        h: f64,
+        y0: &[f64; N],
+        y1: &[f64; N],
+        f0: &[f64; N],
+        f1: &[f64; N],
+        q2: &[f64; N],
+    ) -> Self {
+        let mut q0 = [0.0; N];
+        let mut q1 = [0.0; N];
+        for i in 0..N {
+            let dy = y1[i] - y0[i];
+            q0[i] = h * f0[i] - dy;
+            q1[i] = dy - h * f1[i] - q0[i];
+        }
+        Self { t0, t1, h, y0: *y0, y1: *y1, q0, q1, q2: *q2 }
+    }
+
+    /// Start of the step.
+    #[inline]
+    pub fn t0(&self) -> f64 {
+        self.t0
+    }
+
+    /// End of the step as it was taken (a later `truncate` of the stepper does not change it).
+    #[inline]
+    pub fn t1(&self) -> f64 {
+        self.t1
+    }
+
+    /// State at the start of the step.
+    #[inline]
+    pub fn y0(&self) -> &[f64; N] {
+        &self.y0
+    }
+
+    /// State at the end of the step.
+    #[inline]
+    pub fn y1(&self) -> &[f64; N] {
+        &self.y1
+    }
+
+    /// All components at t. Meant for t in [t0, t1]; outside it extrapolates the polynomial
+    /// (no accuracy guarantee, no panic).
+    #[inline]
+    pub fn eval(&self, t: f64, out: &mut [f64; N]) {
+        let th = (t - self.t0) / self.h;
+        let th1 = 1.0 - th;
+        let w = th * th1;
+        for i in 0..N {
+            out[i] = th1 * self.y0[i]
+                + th * self.y1[i]
+                + w * (self.q0[i] + th * (self.q1[i] + th1 * self.q2[i]));
+        }
+    }
+
+    /// Σᵢ wᵢ·yᵢ(t), evaluated component by component exactly as [`eval`](Self::eval) does, so
+    /// it equals the dot product of `eval`'s output with `w` summed in index order.
+    #[inline]
+    pub fn eval_dot(&self, t: f64, w: &[f64; N]) -> f64 {
+        let th = (t - self.t0) / self.h;
+        let th1 = 1.0 - th;
+        let p = th * th1;
+        let mut acc = 0.0;
+        for i in 0..N {
+            let yi = th1 * self.y0[i]
+                + th * self.y1[i]
+                + p * (self.q0[i] + th * (self.q1[i] + th1 * self.q2[i]));
+            acc += w[i] * yi;
+        }
+        acc
+    }
+
+    /// Time derivative of the interpolant at t (e.g. the sign of dg/dt at a located event, to
+    /// tell a crossing from a grazing contact). One order less accurate than the value.
+    #[inline]
+    pub fn eval_derivative(&self, t: f64, out: &mut [f64; N]) {
+        let th = (t - self.t0) / self.h;
+        let th1 = 1.0 - th;
+        let d = th1 - th; // d(θθ₁)/dθ = 1 − 2θ
+        let inv_h = 1.0 / self.h;
+        for i in 0..N {
+            let q = self.q0[i] + th * (self.q1[i] + th1 * self.q2[i]);
+            let dq = self.q1[i] + d * self.q2[i];
+            out[i] = (self.y1[i] - self.y0[i] + d * q + th * th1 * dq) * inv_h;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Cubic Hermite data of y = t³ on [1, 2]: the interpolant must reproduce it (to rounding).
+    #[test]
+    fn hermite_is_exact_for_cubics() {
+        let (t0, t1) = (1.0, 2.0);
+        let s = DenseSegment::<1>::hermite(t0, t1, 1.0, &[1.0], &[8.0], &[3.0], &[12.0], &[0.0]);
+        let mut out = [0.0];
+        let mut d = [0.0];
+        for k in 0..=10 {
+            let t = t0 + 0.1 * k as f64;
+            s.eval(t, &mut out);
+            s.eval_derivative(t, &mut d);
+            assert!((out[0] - t * t * t).abs() < 1e-14, "value at {t}");
+            assert!((d[0] - 3.0 * t * t).abs() < 1e-13, "derivative at {t}");
+            assert_eq!(s.eval_dot(t, &[2.0]), 2.0 * out[0]);
+        }
+        s.eval(t0, &mut out);
+        assert_eq!(out[0], 1.0);
+        s.eval(t1, &mut out);
+        assert_eq!(out[0], 8.0);
+    }
+
+    #[test]
+    fn point_segment_returns_its_state() {
+        let s = DenseSegment::point(3.0, &[1.5, -2.0]);
+        let mut out = [0.0; 2];
+        s.eval(3.0, &mut out);
+        assert_eq!(out, [1.5, -2.0]);
+    }
+}

@@ -1,0 +1,400 @@
+//! One-step ODE integrators for piecewise-smooth systems, driven step by step by the caller.
+//!
+//! # Why a stepper
+//! The gear model changes its right-hand side when teeth lose or regain contact (state events)
+//! and at the mesh-stiffness breakpoints (time events). Integrating across such a switch with an
+//! adaptive method ruins both accuracy and efficiency, so the model owns the loop:
+//!
+//! 1. [`Stepper::step`] takes one accepted step, never past a `t_limit` (the next time event)
+//!    and landing on it bit-exactly;
+//! 2. the model checks its event functions on the step's dense output
+//!    ([`Stepper::dense_dot`], [`events::first_crossing`]);
+//! 3. at an event it cuts the step ([`Stepper::truncate`]), switches mode and calls
+//!    [`Stepper::reset`], which forgets the FSAL stage but keeps the step-size proposal, so a
+//!    restart costs one RHS evaluation, not a new initial-step search.
+//!
+//! # Why const generics
+//! The dimension `N` is a const generic and all states are `[f64; N]`: `step` never allocates,
+//! the stage loops are fully unrolled for small `N` (6 for the gear-bearing model), and the whole
+//! step is monomorphised and inlined around the model's RHS. The steppers are meant to be
+//! called tens of millions of times per run.
+//!
+//! # Errors
+//! Failures are `Error::Integration` with the time and state at which the stepper stopped (the
+//! last good state): step budget exhausted, step size below the minimum (blow-up, stiffness, an
+//! unhandled discontinuity) or a non-finite state/derivative. A step never hangs and never
+//! returns a NaN silently. Bad arguments are `Error::InvalidInput`.
+//!
+//! # Example: a state event (x = 0) on the oscillator x'' = −x
+//! ```
+//! use geardyn_core::ode::{events, Dopri5, FnSystem, Limits, Stepper, Tolerances};
+//!
+//! let sys = FnSystem(|_t: f64, y: &[f64; 2], dy: &mut [f64; 2]| {
+//!     dy[0] = y[1];
+//!     dy[1] = -y[0];
+//! });
+//! let mut st = Dopri5::<2>::new(Tolerances::new(1e-10, 1e-12)?, Limits::default())?;
+//! st.reset(&sys, 0.0, &[1.0, 0.0]);
+//! let mut inside_positive = true; // x > 0 at the start
+//! let mut events_found = Vec::new();
+//! while st.t() < 10.0 {
+//!     st.step(&sys, 10.0)?;
+//!     if let Some(tc) = events::linear_crossing(&st, &[1.0, 0.0], 0.0, inside_positive, 4) {
+//!         st.truncate(tc)?; // the state is now the dense output at tc
+//!         events_found.push(tc);
+//!         inside_positive = !inside_positive; // "switch mode"
+//!         let y = *st.y();
+//!         st.reset(&sys, tc, &y);
+//!     }
+//! }
+//! assert_eq!(events_found.len(), 3); // π/2, 3π/2, 5π/2
+//! assert!((events_found[0] - std::f64::consts::FRAC_PI_2).abs() < 1e-9);
+//! # Ok::<(), geardyn_core::Error>(())
+//! ```
+
+#![allow(clippy::needless_range_loop)] // fixed-size arrays, several operands per index
+
+pub mod dense;
+pub mod dopri5;
+pub mod events;
+pub mod rk4;
+
+pub use dense::DenseSegment;
+pub use dopri5::Dopri5;
+pub use events::{brent_root, first_crossing, linear_crossing, time_tol};
+pub use rk4::Rk4;
+
+use crate::error::{Error, Result};
+
+/// A first-order system dy/dt = f(t, y) of fixed dimension N.
+///
+/// The caller switches modes (contact states) by mutating the system between steps; after a
+/// switch it must call [`Stepper::reset`], because the stepper caches f at the current point.
+/// The RHS must be a pure function of (t, y) within a mode.
+pub trait OdeSystem<const N: usize> {
+    /// Right-hand side dy/dt = f(t, y) in the system's current mode.
+    fn rhs(&self, t: f64, y: &[f64; N], dy: &mut [f64; N]);
+}
+
+/// Adapter: any `Fn(t, &y, &mut dy)` closure is a system (tests, small examples).
+#[derive(Clone, Copy, Debug)]
+pub struct FnSystem<F>(pub F);
+
+impl<const N: usize, F: Fn(f64, &[f64; N], &mut [f64; N])> OdeSystem<N> for FnSystem<F> {
+    #[inline]
+    fn rhs(&self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
+        (self.0)(t, y, dy)
+    }
+}
+
+impl<const N: usize, T: OdeSystem<N> + ?Sized> OdeSystem<N> for &T {
+    #[inline]
+    fn rhs(&self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
+        (**self).rhs(t, y, dy)
+    }
+}
+
+/// Error tolerances of the adaptive method: component i is accepted when its local error
+/// estimate is below `atol + rtol·max(|y_old,i|, |y_new,i|)` in the RMS sense.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerances {
+    /// Relative tolerance, in [1e-14, 1e-1] (below 1e-14 round-off dominates the error estimate).
+    pub rtol: f64,
+    /// Absolute tolerance, finite and > 0 (the scale below which a component counts as ~0).
+    pub atol: f64,
+}
+
+impl Tolerances {
+    /// Validated tolerances.
+    pub fn new(rtol: f64, atol: f64) -> Result<Self> {
+        let t = Self { rtol, atol };
+        t.validate()?;
+        Ok(t)
+    }
+
+    /// Check the ranges documented on the fields.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.rtol.is_finite() && (1e-14..=1e-1).contains(&self.rtol)) {
+            return Err(Error::invalid(
+                "rtol",
+                format!("must be finite and in [1e-14, 1e-1], got {}", self.rtol),
+            ));
+        }
+        if !(self.atol.is_finite() && self.atol > 0.0) {
+            return Err(Error::invalid(
+                "atol",
+                format!("must be finite and > 0, got {}", self.atol),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Default for Tolerances {
+    /// rtol = 1e-8, atol = 1e-10: tight enough for bifurcation diagrams of O(1)
+    /// (nondimensional) states, where trajectories are followed over many periods.
+    fn default() -> Self {
+        Self { rtol: 1e-8, atol: 1e-10 }
+    }
+}
+
+/// Safeguards of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Budget of step attempts (accepted + rejected) since construction or
+    /// [`Stepper::reset_stats`]; exceeding it is an error (e.g. chattering between modes).
+    pub max_steps: u64,
+    /// Smallest step the controller may propose (≥ 0). Independently of it, a step that cannot
+    /// change t in floating point (h ≤ 10·ε·|t|) is always an error. Steps shortened to land on
+    /// `t_limit` are exempt: their length is dictated by the caller.
+    pub h_min: f64,
+    /// Largest step (> 0, may be +∞), e.g. a fraction of the mesh period so that no event
+    /// function can go in and out of its region unseen.
+    pub h_max: f64,
+}
+
+impl Default for Limits {
+    /// 10⁸ attempts (tens of seconds of work with a cheap RHS, well above the few million
+    /// steps of a long run), no minimum beyond round-off, no maximum.
+    fn default() -> Self {
+        Self { max_steps: 100_000_000, h_min: 0.0, h_max: f64::INFINITY }
+    }
+}
+
+impl Limits {
+    /// Check: max_steps ≥ 1, 0 ≤ h_min finite, h_max > 0 (may be +∞), h_min ≤ h_max.
+    pub fn validate(&self) -> Result<()> {
+        if self.max_steps == 0 {
+            return Err(Error::invalid("max_steps", "must be ≥ 1"));
+        }
+        if !(self.h_min.is_finite() && self.h_min >= 0.0) {
+            return Err(Error::invalid(
+                "h_min",
+                format!("must be finite and ≥ 0, got {}", self.h_min),
+            ));
+        }
+        if self.h_max.is_nan() || self.h_max <= 0.0 || self.h_max < self.h_min {
+            return Err(Error::invalid(
+                "h_max",
+                format!("must be > 0 and ≥ h_min = {}, got {}", self.h_min, self.h_max),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Work counters. Identities (checked in the tests):
+/// * DOPRI5 (FSAL): `rhs_evals = 6·(steps + rejected) + restarts + initial_steps`;
+/// * RK4: `rhs_evals = 4·(steps + rejected) + restarts` (an RK4 attempt is rejected only when
+///   its result is not finite, which is also an error).
+#[derive(Default, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Stats {
+    /// Accepted steps.
+    pub steps: u64,
+    /// Rejected attempts (error estimate too large, or a non-finite trial state).
+    pub rejected: u64,
+    /// Evaluations of the right-hand side.
+    pub rhs_evals: u64,
+    /// Evaluations of f at a step start that FSAL could not supply: every `reset`, and the
+    /// first step after a `truncate` that was not followed by a `reset`.
+    pub restarts: u64,
+    /// Automatic initial step-size selections (DOPRI5; one extra RHS evaluation each). Happens
+    /// only when no step-size proposal exists, i.e. normally once per stepper.
+    pub initial_steps: u64,
+}
+
+/// A one-step integrator driven by the caller (see the module docs).
+///
+/// Time runs forward only. The dense output of the last accepted step is valid on
+/// [`t_prev`](Self::t_prev), [`t`](Self::t)] and stays valid after a `truncate` on the
+/// shortened interval.
+pub trait Stepper<const N: usize> {
+    /// (Re)start at (t, y): evaluate f(t, y), forget the FSAL stage and the error history; keep
+    /// the step-size proposal if there is one, otherwise choose an initial step. Non-finite t, y
+    /// or f(t, y) are reported by the next `step`.
+    fn reset<S: OdeSystem<N> + ?Sized>(&mut self, sys: &S, t: f64, y: &[f64; N]);
+
+    /// Take ONE accepted step, never past `t_limit` (> t; may be +∞). If the proposed step
+    /// would reach or pass `t_limit`, or stop just short of it, the step is exactly
+    /// `t_limit − t` and afterwards `t() == t_limit` bit-exactly. Rejected attempts are retried
+    /// internally. On error the stepper stays at its last good (t, y).
+    fn step<S: OdeSystem<N> + ?Sized>(&mut self, sys: &S, t_limit: f64) -> Result<()>;
+
+    /// Current time: end of the last accepted step (or the cut time after `truncate`).
+    fn t(&self) -> f64;
+
+    /// Current state.
+    fn y(&self) -> &[f64; N];
+
+    /// Start of the last accepted step (equals `t()` right after `reset`).
+    fn t_prev(&self) -> f64;
+
+    /// The last step's interpolant (copyable, e.g. to keep it for later sampling).
+    fn segment(&self) -> &DenseSegment<N>;
+
+    /// Dense output of all components at t in [t_prev, t]. `dense(t_prev)` is the state at the
+    /// start of the step and `dense(t())` is `y()`, both bit-exactly.
+    #[inline]
+    fn dense(&self, t: f64, out: &mut [f64; N]) {
+        self.segment().eval(t, out)
+    }
+
+    /// Dense output of Σᵢ wᵢ·yᵢ at t, without allocation (event functions that are linear in a
+    /// few components, e.g. a relative displacement minus the backlash).
+    #[inline]
+    fn dense_dot(&self, t: f64, w: &[f64; N]) -> f64 {
+        self.segment().eval_dot(t, w)
+    }
+
+    /// Cut the last accepted step at `t_cut` in [t_prev, t]: (t, y) become
+    /// (t_cut, dense(t_cut)). The caller normally switches mode and calls `reset` next; if it
+    /// continues without `reset`, the next step re-evaluates f at the cut point (a restart).
+    /// Errors if `t_cut` is outside [t_prev, t] or NaN (nothing is changed then).
+    fn truncate(&mut self, t_cut: f64) -> Result<()>;
+
+    /// Work counters since construction or `reset_stats`.
+    fn stats(&self) -> Stats;
+
+    /// Zero the counters; this also renews the `Limits::max_steps` budget.
+    fn reset_stats(&mut self);
+}
+
+/// Where a stepper stands before its next step. Anything but `Ready` is handled off the hot path.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Status {
+    /// f(t, y) is cached and finite.
+    Ready,
+    /// Never reset.
+    Uninit,
+    /// After a `truncate` without `reset`: f(t, y) must be evaluated first.
+    NeedRhs,
+    /// The last `reset` got a non-finite t or y.
+    BadState,
+    /// f(t, y) at the last restart was not finite.
+    BadRhs,
+}
+
+/// `Error::Integration` at (t, y).
+#[cold]
+pub(crate) fn integration_error<const N: usize>(message: String, t: f64, y: &[f64; N]) -> Error {
+    Error::Integration { message, time: t, state: y.to_vec() }
+}
+
+/// True if every component is finite (branch-free: x·0 is NaN exactly for non-finite x).
+#[inline]
+pub(crate) fn all_finite<const N: usize>(y: &[f64; N]) -> bool {
+    let mut probe = 0.0;
+    for v in y {
+        probe += v * 0.0;
+    }
+    probe == 0.0
+}
+
+/// Validation shared by the steppers' `truncate`.
+pub(crate) fn check_cut(t_cut: f64, t_prev: f64, t: f64) -> Result<()> {
+    if t_cut >= t_prev && t_cut <= t {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            "t_cut",
+            format!("must lie in the last step [{t_prev:e}, {t:e}], got {t_cut:e}"),
+        ))
+    }
+}
+
+/// Validation shared by the steppers' `step`.
+#[cold]
+pub(crate) fn bad_limit(t_limit: f64, t: f64) -> Error {
+    Error::invalid("t_limit", format!("must be > t = {t:e} (time runs forward), got {t_limit:e}"))
+}
+
+/// Refuse N = 0 (norms divide by N).
+pub(crate) fn check_dim<const N: usize>() -> Result<()> {
+    if N == 0 {
+        Err(Error::invalid("N", "the system dimension must be ≥ 1"))
+    } else {
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod test_systems {
+    //! Reference problems with exact solutions, shared by the tests of the submodules.
+    use super::OdeSystem;
+    use std::cell::Cell;
+
+    /// y' = −y, y(t) = y0·e^(−t).
+    pub struct Decay;
+    impl OdeSystem<1> for Decay {
+        fn rhs(&self, _t: f64, y: &[f64; 1], dy: &mut [f64; 1]) {
+            dy[0] = -y[0];
+        }
+    }
+
+    /// x'' = −x as (x, v): from (1, 0), x = cos t, v = −sin t.
+    pub struct Oscillator;
+    impl OdeSystem<2> for Oscillator {
+        fn rhs(&self, _t: f64, y: &[f64; 2], dy: &mut [f64; 2]) {
+            dy[0] = y[1];
+            dy[1] = -y[0];
+        }
+    }
+    pub fn oscillator_exact(t: f64) -> [f64; 2] {
+        [t.cos(), -t.sin()]
+    }
+
+    /// Wraps a system and counts its RHS calls (to check `Stats::rhs_evals` against reality).
+    pub struct Counting<S>(pub S, pub Cell<u64>);
+    impl<const N: usize, S: OdeSystem<N>> OdeSystem<N> for Counting<S> {
+        fn rhs(&self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
+            self.1.set(self.1.get() + 1);
+            self.0.rhs(t, y, dy)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tolerances_are_validated() {
+        assert!(Tolerances::new(1e-8, 1e-10).is_ok());
+        assert!(Tolerances::new(1e-14, 1e-300).is_ok());
+        assert!(Tolerances::new(1e-1, 1e3).is_ok());
+        for (r, a) in [(1e-15, 1e-10), (0.2, 1e-10), (f64::NAN, 1.0), (1e-6, 0.0), (1e-6, -1.0)] {
+            match Tolerances::new(r, a) {
+                Err(Error::InvalidInput { .. }) => {}
+                other => panic!("({r}, {a}) accepted: {other:?}"),
+            }
+        }
+        match Tolerances::new(1e-6, f64::INFINITY) {
+            Err(Error::InvalidInput { field, .. }) => assert_eq!(field, "atol"),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn limits_are_validated() {
+        assert!(Limits::default().validate().is_ok());
+        let bad = [
+            Limits { max_steps: 0, ..Limits::default() },
+            Limits { h_min: -1.0, ..Limits::default() },
+            Limits { h_min: f64::NAN, ..Limits::default() },
+            Limits { h_max: 0.0, ..Limits::default() },
+            Limits { h_max: f64::NAN, ..Limits::default() },
+            Limits { h_min: 1.0, h_max: 0.5, ..Limits::default() },
+        ];
+        for l in bad {
+            assert!(matches!(l.validate(), Err(Error::InvalidInput { .. })), "{l:?} accepted");
+        }
+    }
+
+    #[test]
+    fn finiteness_probe() {
+        assert!(all_finite(&[1.0, -1e308, 0.0]));
+        assert!(!all_finite(&[1.0, f64::NAN]));
+        assert!(!all_finite(&[f64::INFINITY, 1.0]));
+        assert!(!all_finite(&[f64::NEG_INFINITY]));
+    }
+}
