@@ -131,3 +131,134 @@ mod tests {
         assert!(msg.contains("chebyshev interval"), "{msg}");
     }
 }
+
+/// M functions on one interval as Chebyshev series of a common degree, evaluated together:
+/// one Clenshaw recurrence with M independent chains (the hot path of the mesh evaluation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChebyshevVec<const M: usize> {
+    lo: f64,
+    hi: f64,
+    coeffs: Vec<[f64; M]>,
+}
+
+impl<const M: usize> ChebyshevVec<M> {
+    /// Interpolate f on [lo, hi] at Chebyshev points of the first kind, doubling the number of
+    /// points (16 … 256) until the last quarter of every series is below `tol` times that
+    /// series' largest coefficient (or an absolute floor `tol·scale`), then drop the tail.
+    pub fn fit(
+        mut f: impl FnMut(f64) -> [f64; M],
+        lo: f64,
+        hi: f64,
+        tol: f64,
+        scale: [f64; M],
+    ) -> Result<Self> {
+        if !(lo.is_finite() && hi.is_finite() && hi > lo) {
+            return Err(Error::invalid("interval", format!("needs finite lo < hi, got [{lo}, {hi}]")));
+        }
+        let mut n = 16usize;
+        loop {
+            let c = Self::interpolate(&mut f, lo, hi, n);
+            let quarter = n - n / 4;
+            let mut converged = true;
+            let mut keep = 1;
+            for m in 0..M {
+                let big = c.iter().map(|v| v[m].abs()).fold(scale[m].abs(), f64::max);
+                let floor = tol * big;
+                if c[quarter..].iter().any(|v| v[m].abs() > floor) {
+                    converged = false;
+                }
+                if let Some(last) = c.iter().rposition(|v| v[m].abs() > 0.1 * floor) {
+                    keep = keep.max(last + 1);
+                }
+            }
+            if c.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(Error::invalid("interval", "function is not finite on the interval"));
+            }
+            if converged {
+                let mut c = c;
+                c.truncate(keep);
+                return Ok(Self { lo, hi, coeffs: c });
+            }
+            if n >= 256 {
+                return Err(Error::invalid(
+                    "interval",
+                    format!("not resolved by 256 Chebyshev points on [{lo}, {hi}] (a jump inside?)"),
+                ));
+            }
+            n *= 2;
+        }
+    }
+
+    fn interpolate(f: &mut impl FnMut(f64) -> [f64; M], lo: f64, hi: f64, n: usize) -> Vec<[f64; M]> {
+        use std::f64::consts::PI;
+        let vals: Vec<[f64; M]> = (0..n)
+            .map(|k| {
+                let t = (PI * (k as f64 + 0.5) / n as f64).cos();
+                f(0.5 * (hi - lo) * (t + 1.0) + lo)
+            })
+            .collect();
+        (0..n)
+            .map(|j| {
+                let mut c = [0.0; M];
+                for (k, v) in vals.iter().enumerate() {
+                    let w = (PI * j as f64 * (k as f64 + 0.5) / n as f64).cos();
+                    for m in 0..M {
+                        c[m] += v[m] * w;
+                    }
+                }
+                let s = if j == 0 { 1.0 } else { 2.0 } / n as f64;
+                c.map(|x| x * s)
+            })
+            .collect()
+    }
+
+    pub fn degree(&self) -> usize {
+        self.coeffs.len() - 1
+    }
+
+    #[inline]
+    pub fn eval(&self, x: f64) -> [f64; M] {
+        let t = (2.0 * x - self.lo - self.hi) / (self.hi - self.lo);
+        let t2 = 2.0 * t;
+        let (mut b1, mut b2) = ([0.0; M], [0.0; M]);
+        for c in self.coeffs[1..].iter().rev() {
+            let mut b0 = [0.0; M];
+            for m in 0..M {
+                b0[m] = c[m] + t2 * b1[m] - b2[m];
+            }
+            b2 = b1;
+            b1 = b0;
+        }
+        let mut out = [0.0; M];
+        for m in 0..M {
+            out[m] = self.coeffs[0][m] + t * b1[m] - b2[m];
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod vec_tests {
+    use super::*;
+
+    #[test]
+    fn fit_resolves_smooth_functions_to_tolerance() {
+        let f = |x: f64| [x.exp(), (3.0 * x).sin(), 2.0];
+        let c = ChebyshevVec::<3>::fit(f, 0.2, 0.9, 1e-14, [1.0; 3]).unwrap();
+        for i in 0..=100 {
+            let x = 0.2 + 0.7 * i as f64 / 100.0;
+            let v = c.eval(x);
+            let e = f(x);
+            for m in 0..3 {
+                assert!((v[m] - e[m]).abs() < 1e-13 * e[m].abs().max(1.0), "{x} {m}");
+            }
+        }
+        assert!(c.degree() < 40, "{}", c.degree());
+    }
+
+    #[test]
+    fn fit_refuses_a_jump() {
+        let f = |x: f64| [if x < 0.5 { 1.0 } else { 2.0 }];
+        assert!(ChebyshevVec::<1>::fit(f, 0.0, 1.0, 1e-14, [1.0]).is_err());
+    }
+}

@@ -4,9 +4,9 @@ pub mod chebyshev;
 pub mod pairs;
 pub mod provider;
 
-pub use chebyshev::Chebyshev;
+pub use chebyshev::{Chebyshev, ChebyshevVec};
 pub use pairs::{Breakpoint, BreakpointKind, PairPiece, PairStiffness};
 pub use provider::{
-    equal_share_pairs, ConstantStiffness, FourierStiffness, FrictionArms, FrictionGeometry, Mesh,
-    MeshState, PiecewiseStiffness, RectangularStiffness, Stiffness, StiffnessProvider,
+    equal_share_pairs, ConstantStiffness, FourierStiffness, FrictionArms, FrictionGeometry, Mesh, MeshState,
+    PiecewiseStiffness, RectangularStiffness, Stiffness, StiffnessProvider,
 };

@@ -58,10 +58,7 @@ impl PairStiffness {
     /// is finite and positive at each piece's ends and midpoint.
     pub fn new(pieces: Vec<PairPiece>, contact_ratio: f64) -> Result<Self> {
         if !(contact_ratio.is_finite() && (1.0..=10.0).contains(&contact_ratio)) {
-            return Err(Error::invalid(
-                "contact_ratio",
-                format!("must be in [1, 10], got {contact_ratio}"),
-            ));
+            return Err(Error::invalid("contact_ratio", format!("must be in [1, 10], got {contact_ratio}")));
         }
         if pieces.is_empty() {
             return Err(Error::invalid("pieces", "need at least one stiffness piece"));

@@ -5,7 +5,7 @@
 //! series whose w differs from z1 needs n). Between two consecutive breakpoints of one mesh
 //! period every provider is smooth: the integrator lands on the breakpoints as time events.
 
-use super::chebyshev::Chebyshev;
+use super::chebyshev::{Chebyshev, ChebyshevVec};
 use super::pairs::PairStiffness;
 use crate::error::{require_finite, require_positive, Error, Result};
 use std::f64::consts::TAU;
@@ -223,15 +223,36 @@ pub struct MeshState {
 }
 
 /// Stiffness + friction geometry, with the union of their breakpoints per mesh period.
+///
+/// On each smooth interval between breakpoints, κ and the two friction arms are re-fitted as
+/// one vector Chebyshev series (1e-14 relative): one short Clenshaw loop per RHS evaluation
+/// instead of summing every pair's pieces. (A Fourier κ with w ≠ z1 depends on the period
+/// index and is evaluated directly.)
 #[derive(Debug, Clone)]
 pub struct Mesh {
     pub stiffness: Stiffness,
     pub friction: Option<FrictionGeometry>,
     breakpoints: Vec<f64>,
+    tables: Vec<IntervalTable>,
+    kappa_tabulated: bool,
 }
 
+/// One smooth interval split into equal sub-pieces, each a short vector Chebyshev series.
+#[derive(Debug, Clone)]
+struct IntervalTable {
+    lo: f64,
+    inv_width: f64,
+    pieces: Vec<ChebyshevVec<3>>,
+}
+
+/// Split intervals until every sub-piece needs at most this degree: short Clenshaw loops.
+const MAX_TABLE_DEGREE: usize = 10;
+
+/// Relative accuracy of the per-interval tables.
+pub const TABLE_TOL: f64 = 1e-14;
+
 impl Mesh {
-    pub fn new(stiffness: Stiffness, friction: Option<FrictionGeometry>) -> Self {
+    pub fn new(stiffness: Stiffness, friction: Option<FrictionGeometry>) -> Result<Self> {
         let mut bp = stiffness.breakpoints();
         if let Some(f) = &friction {
             bp.extend(f.pairs.breakpoint_phases());
@@ -239,7 +260,37 @@ impl Mesh {
         bp.push(0.0); // the period start is always an event (local time restarts there)
         bp.sort_by(f64::total_cmp);
         bp.dedup_by(|a, b| (*a - *b).abs() < 1e-14);
-        Self { stiffness, friction, breakpoints: bp }
+        let kappa_tabulated = !matches!(stiffness, Stiffness::Fourier(_));
+        let mut mesh = Self { stiffness, friction, breakpoints: bp, tables: Vec::new(), kappa_tabulated };
+        let arm_scale = mesh.friction.as_ref().map_or(1.0, |f| f.loa_length);
+        for i in 0..mesh.breakpoints.len() {
+            let lo = mesh.breakpoints[i];
+            let hi = mesh.breakpoints.get(i + 1).copied().unwrap_or(1.0);
+            let mid = 0.5 * (lo + hi);
+            let f = |u: f64| {
+                let k = if kappa_tabulated { mesh.stiffness.kappa(mid, 0, u) } else { 0.0 };
+                let a = mesh.arms(mid, u);
+                [k, a.pinion, a.gear]
+            };
+            let mut n_sub = 1usize;
+            let pieces = loop {
+                let w = (hi - lo) / n_sub as f64;
+                let pieces = (0..n_sub)
+                    .map(|j| {
+                        let a = lo + j as f64 * w;
+                        let b = if j + 1 == n_sub { hi } else { a + w };
+                        ChebyshevVec::fit(f, a, b, TABLE_TOL, [1.0, arm_scale, arm_scale])
+                    })
+                    .collect::<Result<Vec<_>>>()?;
+                if n_sub >= 64 || pieces.iter().all(|p| p.degree() <= MAX_TABLE_DEGREE) {
+                    break pieces;
+                }
+                n_sub *= 2;
+            };
+            let inv_width = n_sub as f64 / (hi - lo);
+            mesh.tables.push(IntervalTable { lo, inv_width, pieces });
+        }
+        Ok(mesh)
     }
 
     /// Sorted distinct phases in [0, 1), starting with 0.
@@ -247,7 +298,26 @@ impl Mesh {
         &self.breakpoints
     }
 
-    /// κ and friction arms at phase u of mesh period n, on the smooth branch holding `mid`.
+    /// Index i of the smooth interval [bp_i, bp_{i+1}) holding phase u ∈ [0, 1).
+    #[inline]
+    pub fn interval_of(&self, u: f64) -> usize {
+        self.breakpoints.iter().rposition(|&b| b <= u).unwrap_or(0)
+    }
+
+    /// κ and friction arms at phase u of mesh period n, on smooth interval `iv`, continued to
+    /// both of its ends (the hot path).
+    #[inline]
+    pub fn eval_on(&self, iv: usize, n: u64, u: f64) -> MeshState {
+        let t = &self.tables[iv];
+        // sub-piece by position; clamped so that both interval ends use the end pieces
+        let j = (((u - t.lo) * t.inv_width) as usize).min(t.pieces.len() - 1);
+        let [k, a1, a2] = t.pieces[j].eval(u);
+        let kappa = if self.kappa_tabulated { k } else { self.stiffness.kappa(u, n, u) };
+        MeshState { kappa, arms: FrictionArms { pinion: a1, gear: a2 } }
+    }
+
+    /// κ and friction arms evaluated from the providers themselves (the reference the tables
+    /// are fitted to), on the smooth branch holding `mid`.
     #[inline]
     pub fn eval(&self, mid: f64, n: u64, u: f64) -> MeshState {
         MeshState { kappa: self.stiffness.kappa(mid, n, u), arms: self.arms(mid, u) }
@@ -262,7 +332,9 @@ impl Mesh {
     /// Load-share-weighted friction arms Σ w_j λ_j ρ_i,j at phase u (branch holding `mid`).
     #[inline]
     pub fn arms(&self, mid: f64, u: f64) -> FrictionArms {
-        let Some(f) = &self.friction else { return FrictionArms::default() };
+        let Some(f) = &self.friction else {
+            return FrictionArms::default();
+        };
         let (mut ksum, mut a1, mut a2) = (0.0, 0.0, 0.0);
         for j in 0..f.pairs.max_pairs() {
             let jf = j as f64;
@@ -334,8 +406,9 @@ mod tests {
         // two pairs with equal stiffness in double contact: arms are the mean of λ ρ
         let pairs = equal_share_pairs(1.6, 0.8).unwrap();
         let geo = FrictionGeometry::new(pairs, 0.001, 0.005, 0.02).unwrap();
-        let mesh = Mesh::new(Stiffness::Constant(ConstantStiffness(1.0)), Some(geo));
+        let mesh = Mesh::new(Stiffness::Constant(ConstantStiffness(1.0)), Some(geo)).unwrap();
         let s = mesh.eval(0.3, 0, 0.1);
+        assert_eq!(mesh.eval_on(mesh.interval_of(0.1), 0, 0.1).arms.pinion, s.arms.pinion);
         // pair 0 at q = 0.1 (λ = −1, ρ1 = 1.5 mm), pair 1 at q = 1.1 (λ = +1, ρ1 = 6.5 mm)
         assert!((s.arms.pinion - 0.5 * (-0.0015 + 0.0065)).abs() < 1e-15);
         assert!((s.arms.gear - 0.5 * (-(0.02 - 0.0015) + (0.02 - 0.0065))).abs() < 1e-15);

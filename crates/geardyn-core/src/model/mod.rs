@@ -10,10 +10,13 @@
 //! * [`Bearing4`] (N = 8): y1, y2, s1 = Rb1θ1, s2 = Rb2θ2 (nominal rotation removed), for
 //!   verification: δ(t) must equal the 3-DOF one.
 
+#![allow(clippy::needless_range_loop)] // fixed-size state arrays indexed in step
+
 pub mod simulate;
+mod trig;
 
 use crate::error::{require_finite, require_nonnegative, require_positive, Error, Result};
-use crate::mesh::{FrictionArms, Mesh};
+use crate::mesh::{FrictionArms, Mesh, MeshState};
 use crate::ode::OdeSystem;
 use std::f64::consts::TAU;
 use std::marker::PhantomData;
@@ -234,10 +237,10 @@ impl Form<6> for Bearing3 {
         dy[0] = y[3];
         dy[1] = y[4];
         dy[2] = y[5];
-        dy[3] = -p.bearing_damping[0] * y[3] - p.bearing_stiffness[0] * y[0] - p.mass_ratio[0] * f
-            + p.preload[0];
-        dy[4] = -p.bearing_damping[1] * y[4] - p.bearing_stiffness[1] * y[1] + p.mass_ratio[1] * f
-            - p.preload[1];
+        dy[3] =
+            -p.bearing_damping[0] * y[3] - p.bearing_stiffness[0] * y[0] - p.mass_ratio[0] * f + p.preload[0];
+        dy[4] =
+            -p.bearing_damping[1] * y[4] - p.bearing_stiffness[1] * y[1] + p.mass_ratio[1] * f - p.preload[1];
         dy[5] = p.load - f - p.mu * c.sigma * f * friction_lever(p, c);
     }
     fn energy(p: &Params, y: &[f64; 6]) -> f64 {
@@ -258,10 +261,10 @@ impl Form<8> for Bearing4 {
         let f = c.force;
         let fr = p.mu * c.sigma * f;
         dy[..4].copy_from_slice(&[y[4], y[5], y[6], y[7]]);
-        dy[4] = -p.bearing_damping[0] * y[4] - p.bearing_stiffness[0] * y[0] - p.mass_ratio[0] * f
-            + p.preload[0];
-        dy[5] = -p.bearing_damping[1] * y[5] - p.bearing_stiffness[1] * y[1] + p.mass_ratio[1] * f
-            - p.preload[1];
+        dy[4] =
+            -p.bearing_damping[0] * y[4] - p.bearing_stiffness[0] * y[0] - p.mass_ratio[0] * f + p.preload[0];
+        dy[5] =
+            -p.bearing_damping[1] * y[5] - p.bearing_stiffness[1] * y[1] + p.mass_ratio[1] * f - p.preload[1];
         // I1 θ1'' = T1 − Rb1 F + T_f1, T_f1 = −μσ Σ λ_j F_j ρ1,j; I2 θ2'' = −T2 + Rb2 F + T_f2.
         dy[6] = p.rot_coef[0] * (p.load - f) - fr * p.arm_coef[0] * c.arms.pinion;
         dy[7] = p.rot_coef[1] * (f - p.load) + fr * p.arm_coef[1] * c.arms.gear;
@@ -281,11 +284,26 @@ impl Form<8> for Bearing4 {
     }
 }
 
+/// Everything about the system that does not depend on Ω: parameters and mesh (with its
+/// per-interval tables, built once).
+#[derive(Debug, Clone)]
+pub struct System {
+    pub params: Params,
+    pub mesh: Mesh,
+}
+
+impl System {
+    pub fn new(params: Params, mesh: Mesh) -> Result<Self> {
+        params.validate()?;
+        Ok(Self { params, mesh })
+    }
+}
+
 /// The model as an ODE system in one mode, on one smooth interval of one mesh period.
 ///
-/// The driver ([`simulate`]) owns it and updates `mode`, `period_index` and `mid` at events;
-/// `blind` makes the RHS pick mode and interval from the state itself (the paper's way, for the
-/// fixed-step RK4 reference that steps over events without locating them).
+/// The driver ([`simulate`]) owns it and updates `mode`, `period_index` and `interval` at
+/// events; `blind` makes the RHS pick mode and interval from the state itself (the paper's way,
+/// for the fixed-step RK4 reference that steps over events without locating them).
 #[derive(Debug, Clone)]
 pub struct GearModel<'a, F> {
     pub params: &'a Params,
@@ -294,26 +312,25 @@ pub struct GearModel<'a, F> {
     period: f64,
     pub mode: Mode,
     pub period_index: u64,
-    /// A phase strictly inside the current smooth interval (selects the stiffness branch).
-    pub mid: f64,
+    /// The mesh's smooth interval the stepper is in (selects the stiffness branch).
+    pub interval: usize,
     pub blind: bool,
     form: PhantomData<F>,
 }
 
 impl<'a, F> GearModel<'a, F> {
-    pub fn new(params: &'a Params, mesh: &'a Mesh, omega: f64) -> Result<Self> {
-        params.validate()?;
+    pub fn new(system: &'a System, omega: f64) -> Result<Self> {
         if !(omega.is_finite() && omega > 0.0 && omega <= 1e3) {
             return Err(Error::invalid("omega", format!("must be in (0, 1000], got {omega}")));
         }
         Ok(Self {
-            params,
-            mesh,
+            params: &system.params,
+            mesh: &system.mesh,
             omega,
             period: TAU / omega,
             mode: Mode::Drive,
             period_index: 0,
-            mid: 0.5 * mesh.breakpoints().get(1).copied().unwrap_or(1.0),
+            interval: 0,
             blind: false,
             form: PhantomData,
         })
@@ -328,12 +345,12 @@ impl<'a, F> GearModel<'a, F> {
         self.period
     }
 
-    /// e and e' at local time τ (phase u = τ/T).
+    /// e and de/dτ at phase u.
     #[inline]
     pub fn transmission_error(&self, u: f64) -> (f64, f64) {
         let (mut e, mut de) = (0.0, 0.0);
         for h in &self.params.te {
-            let (s, c) = (TAU * h.order * u + h.phase).sin_cos();
+            let (s, c) = trig::sin_cos(TAU * h.order * u + h.phase);
             e += h.amplitude * c;
             de -= h.amplitude * h.order * self.omega * s;
         }
@@ -355,10 +372,10 @@ impl<'a, F> GearModel<'a, F> {
             ddelta += F::DDELTA[i] * y[i];
         }
         let b = self.params.half_backlash;
-        let (mode, mid) = if self.blind {
-            (Mode::from_delta(delta, b), u.clamp(0.0, 1.0 - 1e-16))
+        let (mode, interval) = if self.blind {
+            (Mode::from_delta(delta, b), self.mesh.interval_of(u))
         } else {
-            (self.mode, self.mid)
+            (self.mode, self.interval)
         };
         let (gap, sigma) = match mode {
             Mode::Drive => (delta - b, 1.0),
@@ -367,8 +384,7 @@ impl<'a, F> GearModel<'a, F> {
                 return Contact { delta, ddelta, te_rate: de, ..Contact::default() };
             }
         };
-        let kappa = self.mesh.stiffness_kappa(mid, self.period_index, u);
-        let arms = if self.params.mu > 0.0 { self.mesh.arms(mid, u) } else { FrictionArms::default() };
+        let MeshState { kappa, arms } = self.mesh.eval_on(interval, self.period_index, u);
         let force = kappa * gap + self.params.mesh_damping * ddelta;
         Contact { delta, ddelta, force, kappa, gap, sigma, arms, te_rate: de }
     }

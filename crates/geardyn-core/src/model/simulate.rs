@@ -324,7 +324,7 @@ where
             self.record_sample(0.0, &y);
             for k in 0..self.phases.len() - 1 {
                 let (u0, u1) = (self.phases[k], self.phases[k + 1]);
-                self.model.mid = 0.5 * (u0 + u1);
+                self.model.interval = self.model.mesh.interval_of(0.5 * (u0 + u1));
                 let tau0 = u0 * period;
                 if (n == 0 && k == 0) || self.is_break[k] {
                     self.st.reset(&*self.model, tau0, &y);
@@ -370,11 +370,37 @@ where
         self.st.dense_dot(t, &F::DELTA) - e
     }
 
+    /// δ' at an end of the last step (exact state there).
+    #[inline]
+    fn ddelta_of(&self, t: f64, y: &[f64; N]) -> f64 {
+        let de = self.model.transmission_error(t / self.model.period()).1;
+        F::DDELTA.iter().zip(y).map(|(w, v)| w * v).sum::<f64>() - de
+    }
+
     /// First contact event inside the last step, and the mode after it.
+    ///
+    /// A step whose ends are both inside every event surface and along which δ is monotone
+    /// (δ' of one sign at both ends, from the exact end states) cannot cross a surface between
+    /// them unless δ has two extrema within one step; such steps skip the interior scan. Any
+    /// other step is scanned at 4 sub-intervals of its dense output, which finds short
+    /// excursions out and back (MODEL.md §5).
     fn find_event(&self) -> Option<(f64, Mode)> {
         const SAMPLES: usize = 4;
         let (t0, t1) = (self.st.t_prev(), self.st.t());
         let b = self.model.params.half_backlash;
+        let seg = self.st.segment();
+        let (d0, d1) = (self.delta_at(t0), self.delta_at(t1));
+        let inside = |d: f64| match self.model.mode {
+            Mode::Drive => d > b,
+            Mode::Back => d < -b,
+            Mode::Separated => d.abs() < b,
+        };
+        if inside(d0) && inside(d1) {
+            let (v0, v1) = (self.ddelta_of(t0, seg.y0()), self.ddelta_of(t1, seg.y1()));
+            if v0 * v1 > 0.0 {
+                return None;
+            }
+        }
         let tol = time_tol(t1);
         let upper = |t: f64| self.delta_at(t) - b;
         let lower = |t: f64| self.delta_at(t) + b;

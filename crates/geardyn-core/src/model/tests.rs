@@ -21,7 +21,7 @@ fn params(load: f64, damping: f64, te: f64) -> Params {
 }
 
 fn constant_mesh(k: f64) -> Mesh {
-    Mesh::new(Stiffness::Constant(ConstantStiffness(k)), None)
+    Mesh::new(Stiffness::Constant(ConstantStiffness(k)), None).unwrap()
 }
 
 fn tight() -> Method {
@@ -33,7 +33,8 @@ fn tight() -> Method {
 fn dead_zone_oscillator_period() {
     let p = params(0.0, 0.0, 0.0);
     let mesh = constant_mesh(1.0);
-    let mut m = GearModel::<Torsional>::new(&p, &mesh, 0.7).unwrap();
+    let sys_m = System::new(p.clone(), mesh.clone()).unwrap();
+    let mut m = GearModel::<Torsional>::new(&sys_m, 0.7).unwrap();
     let amp = 3.0;
     let opts = Options { periods: 40, method: tight(), record_events: true, ..Options::default() };
     let out = simulate(&mut m, &[amp, 0.0], &opts).unwrap();
@@ -68,7 +69,8 @@ fn linear_steady_amplitude_matches_closed_form() {
     let p = params(w, c, a);
     let mesh = constant_mesh(1.0);
     for omega in [0.5, 0.9, 1.3] {
-        let mut m = GearModel::<Torsional>::new(&p, &mesh, omega).unwrap();
+        let sys_m = System::new(p.clone(), mesh.clone()).unwrap();
+        let mut m = GearModel::<Torsional>::new(&sys_m, omega).unwrap();
         let opts = Options {
             transient: 400,
             periods: 1,
@@ -110,7 +112,8 @@ fn separation_onset_at_the_exact_frequency() {
         let r = linear_amplitude(omega, a, c);
         let phi = (c * omega).atan2(1.0 - omega * omega);
         let y0 = [w + r * phi.cos() + 1.0 + a, r * omega * phi.sin()];
-        let mut m = GearModel::<Torsional>::new(&p, &mesh, omega).unwrap();
+        let sys_m = System::new(p.clone(), mesh.clone()).unwrap();
+        let mut m = GearModel::<Torsional>::new(&sys_m, omega).unwrap();
         let opts = Options { transient: 100, periods: 50, method: tight(), ..Options::default() };
         simulate(&mut m, &y0, &opts).unwrap().disengagement_ratio()
     };
@@ -143,10 +146,13 @@ fn matmul(a: [[f64; 2]; 2], b: [[f64; 2]; 2]) -> [[f64; 2]; 2] {
 fn rectangular_wave_monodromy_matches_closed_form() {
     let (kd, ks, frac, c, omega) = (1.25, 0.8, 0.6, 0.05, 1.7);
     let p = params(20.0, c, 0.0);
-    let mesh = Mesh::new(Stiffness::Rectangular(RectangularStiffness::new(kd, ks, frac).unwrap()), None);
+    let mesh =
+        Mesh::new(Stiffness::Rectangular(RectangularStiffness::new(kd, ks, frac).unwrap()), None).unwrap();
     let map = |y: [f64; 2]| -> [f64; 2] {
-        let mut m = GearModel::<Torsional>::new(&p, &mesh, omega).unwrap();
-        let out = simulate(&mut m, &y, &Options { periods: 1, method: tight(), ..Options::default() }).unwrap();
+        let sys_m = System::new(p.clone(), mesh.clone()).unwrap();
+        let mut m = GearModel::<Torsional>::new(&sys_m, omega).unwrap();
+        let out =
+            simulate(&mut m, &y, &Options { periods: 1, method: tight(), ..Options::default() }).unwrap();
         assert_eq!(out.disengagement_ratio(), 0.0);
         [out.final_state[0], out.final_state[1]]
     };
@@ -165,7 +171,7 @@ fn rectangular_wave_monodromy_matches_closed_form() {
 }
 
 fn rect_mesh() -> Mesh {
-    Mesh::new(Stiffness::Rectangular(RectangularStiffness::new(1.2, 0.8, 0.6).unwrap()), None)
+    Mesh::new(Stiffness::Rectangular(RectangularStiffness::new(1.2, 0.8, 0.6).unwrap()), None).unwrap()
 }
 
 /// Work balance: Δ(kinetic + bearing energy) = inputs − dissipations, through impacts.
@@ -174,7 +180,8 @@ fn work_balance_through_impacts() {
     let mut p = params(0.1, 0.1, 0.15);
     p.preload = [0.01, 0.02];
     let mesh = rect_mesh();
-    let mut m = GearModel::<Bearing3>::new(&p, &mesh, 0.95).unwrap();
+    let sys_m = System::new(p.clone(), mesh.clone()).unwrap();
+    let mut m = GearModel::<Bearing3>::new(&sys_m, 0.95).unwrap();
     let opts = Options { transient: 50, periods: 20, energy: true, method: tight(), ..Options::default() };
     let out = simulate(&mut m, &[0.0, 0.0, 1.2, 0.0, 0.0, 0.0], &opts).unwrap();
     let e = out.energy.unwrap();
@@ -191,10 +198,13 @@ fn three_and_four_dof_forms_agree() {
     p.arm_coef = [30.0, 12.0];
     let pairs = crate::mesh::equal_share_pairs(1.6, 0.87).unwrap();
     let fric = crate::mesh::FrictionGeometry::new(pairs, 0.0013, 0.0059, 0.0229).unwrap();
-    let mesh = Mesh::new(Stiffness::Rectangular(RectangularStiffness::new(1.2, 0.8, 0.6).unwrap()), Some(fric));
+    let rect = RectangularStiffness::new(1.2, 0.8, 0.6).unwrap();
+    let mesh = Mesh::new(Stiffness::Rectangular(rect), Some(fric)).unwrap();
     let opts = Options { periods: 30, samples_per_period: 16, method: tight(), ..Options::default() };
-    let mut m3 = GearModel::<Bearing3>::new(&p, &mesh, 0.95).unwrap();
-    let mut m4 = GearModel::<Bearing4>::new(&p, &mesh, 0.95).unwrap();
+    let sys_m3 = System::new(p.clone(), mesh.clone()).unwrap();
+    let mut m3 = GearModel::<Bearing3>::new(&sys_m3, 0.95).unwrap();
+    let sys_m4 = System::new(p.clone(), mesh.clone()).unwrap();
+    let mut m4 = GearModel::<Bearing4>::new(&sys_m4, 0.95).unwrap();
     let o3 = simulate(&mut m3, &[0.0, 0.0, 1.2, 0.0, 0.0, 0.0], &opts).unwrap();
     let o4 = simulate(&mut m4, &[0.0, 0.0, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0], &opts).unwrap();
     assert!(o3.event_counts[0] > 0);
@@ -207,7 +217,8 @@ fn three_and_four_dof_forms_agree() {
 fn forced_failure_reports_time_and_state() {
     let p = params(0.1, 0.1, 0.15);
     let mesh = rect_mesh();
-    let mut m = GearModel::<Bearing3>::new(&p, &mesh, 0.95).unwrap();
+    let sys_m = System::new(p.clone(), mesh.clone()).unwrap();
+    let mut m = GearModel::<Bearing3>::new(&sys_m, 0.95).unwrap();
     let opts = Options { periods: 100, max_steps: 50, method: tight(), ..Options::default() };
     match simulate(&mut m, &[0.0, 0.0, 1.2, 0.0, 0.0, 0.0], &opts) {
         Err(Error::Integration { time, state, message }) => {
@@ -221,15 +232,44 @@ fn forced_failure_reports_time_and_state() {
 fn bad_input_refused() {
     let mut p = params(0.1, 0.1, 0.0);
     let mesh = rect_mesh();
-    assert!(GearModel::<Bearing3>::new(&p, &mesh, 0.0).is_err());
-    assert!(GearModel::<Bearing3>::new(&p, &mesh, f64::NAN).is_err());
+    let sys = System::new(p.clone(), mesh.clone()).unwrap();
+    assert!(GearModel::<Bearing3>::new(&sys, 0.0).is_err());
+    assert!(GearModel::<Bearing3>::new(&sys, f64::NAN).is_err());
     p.mass_ratio[1] = -1.0;
-    let e = GearModel::<Bearing3>::new(&p, &mesh, 1.0).unwrap_err().to_string();
+    let e = System::new(p, mesh.clone()).unwrap_err().to_string();
     assert!(e.contains("mass_ratio[1]"), "{e}");
     let p = params(0.1, 0.1, 0.0);
-    let mut m = GearModel::<Bearing3>::new(&p, &mesh, 1.0).unwrap();
+    let sys_m = System::new(p.clone(), mesh.clone()).unwrap();
+    let mut m = GearModel::<Bearing3>::new(&sys_m, 1.0).unwrap();
     let e = simulate(&mut m, &[f64::NAN; 6], &Options::default()).unwrap_err().to_string();
     assert!(e.contains("initial_state"), "{e}");
     let e = simulate(&mut m, &[0.0; 6], &Options { periods: 0, ..Options::default() }).unwrap_err();
     assert!(e.to_string().contains("periods"));
+}
+
+/// Throughput of the 3-DOF model (run with --ignored --nocapture).
+#[test]
+#[ignore]
+fn bench_bearing3_throughput() {
+    let mut p = params(0.1, 0.1, 0.2);
+    p.mu = 0.1;
+    p.arm_coef = [48.0, 3.0];
+    let pairs = crate::mesh::equal_share_pairs(1.6456, 0.8737).unwrap();
+    let fric = crate::mesh::FrictionGeometry::new(pairs, 0.0013, 0.0059, 0.0229).unwrap();
+    let mesh =
+        Mesh::new(Stiffness::Rectangular(RectangularStiffness::new(1.2, 0.8, 0.6456).unwrap()), Some(fric))
+            .unwrap();
+    let sys_m = System::new(p.clone(), mesh.clone()).unwrap();
+    let mut m = GearModel::<Bearing3>::new(&sys_m, 0.95).unwrap();
+    let opts =
+        Options { periods: 20000, method: Method::Dopri5 { rtol: 1e-8, atol: 1e-10 }, ..Options::default() };
+    let t = std::time::Instant::now();
+    let out = simulate(&mut m, &[0.0, 0.0, 1.2, 0.0, 0.0, 0.0], &opts).unwrap();
+    let w = t.elapsed().as_secs_f64();
+    eprintln!(
+        "{:?} {:.1} ns/step {:.2} us/period",
+        out.stats,
+        w / out.stats.steps as f64 * 1e9,
+        w / 20000.0 * 1e6
+    );
 }

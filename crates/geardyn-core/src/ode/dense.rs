@@ -93,9 +93,8 @@ impl<const N: usize> DenseSegment<N> {
         let th1 = 1.0 - th;
         let w = th * th1;
         for i in 0..N {
-            out[i] = th1 * self.y0[i]
-                + th * self.y1[i]
-                + w * (self.q0[i] + th * (self.q1[i] + th1 * self.q2[i]));
+            out[i] =
+                th1 * self.y0[i] + th * self.y1[i] + w * (self.q0[i] + th * (self.q1[i] + th1 * self.q2[i]));
         }
     }
 
@@ -108,9 +107,8 @@ impl<const N: usize> DenseSegment<N> {
         let p = th * th1;
         let mut acc = 0.0;
         for i in 0..N {
-            let yi = th1 * self.y0[i]
-                + th * self.y1[i]
-                + p * (self.q0[i] + th * (self.q1[i] + th1 * self.q2[i]));
+            let yi =
+                th1 * self.y0[i] + th * self.y1[i] + p * (self.q0[i] + th * (self.q1[i] + th1 * self.q2[i]));
             acc += w[i] * yi;
         }
         acc

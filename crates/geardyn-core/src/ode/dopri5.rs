@@ -10,8 +10,8 @@
 #![allow(clippy::needless_range_loop)] // fixed-size arrays, several operands per index
 
 use super::{
-    bad_limit, check_cut, check_dim, integration_error, DenseSegment, Limits, OdeSystem, Stats,
-    Status, Stepper, Tolerances,
+    bad_limit, check_cut, check_dim, integration_error, DenseSegment, Limits, OdeSystem, Stats, Status,
+    Stepper, Tolerances,
 };
 use crate::error::{Error, Result};
 
@@ -217,9 +217,7 @@ impl<const N: usize> Dopri5<N> {
     fn prepare<S: OdeSystem<N> + ?Sized>(&mut self, sys: &S) -> Result<()> {
         match self.status {
             Status::Ready => Ok(()),
-            Status::Uninit => {
-                Err(Error::invalid("stepper", "reset(t, y) must be called before step"))
-            }
+            Status::Uninit => Err(Error::invalid("stepper", "reset(t, y) must be called before step")),
             Status::BadState => Err(integration_error(
                 "non-finite initial time or state given to reset".into(),
                 self.t,
@@ -274,10 +272,7 @@ impl<const N: usize> Dopri5<N> {
              unhandled discontinuity?):"
         };
         integration_error(
-            format!(
-                "{why} h = {h:e} below the minimum {floor:e} (h_min = {:e})",
-                self.limits.h_min
-            ),
+            format!("{why} h = {h:e} below the minimum {floor:e} (h_min = {:e})", self.limits.h_min),
             self.t,
             &self.y,
         )
@@ -355,14 +350,12 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
             }
             sys.rhs(t + C5 * hs, &yt, &mut k5);
             for i in 0..N {
-                yt[i] = y[i]
-                    + hs * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+                yt[i] = y[i] + hs * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
             }
             sys.rhs(t_new, &yt, &mut k6);
             let mut yn = [0.0; N];
             for i in 0..N {
-                yn[i] = y[i]
-                    + hs * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
+                yn[i] = y[i] + hs * (A71 * k1[i] + A73 * k3[i] + A74 * k4[i] + A75 * k5[i] + A76 * k6[i]);
             }
             sys.rhs(t_new, &yn, &mut k7);
             self.stats.rhs_evals += 6;
@@ -371,8 +364,7 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
             // derivative shows up in the error terms or in y_new).
             let (mut e2, mut probe) = (0.0, 0.0);
             for i in 0..N {
-                let ei = hs
-                    * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+                let ei = hs * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
                 let r = ei / (atol + rtol * y[i].abs().max(yn[i].abs()));
                 e2 += r * r;
                 probe += yn[i] * 0.0;
@@ -382,8 +374,7 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
             if err <= 1.0 {
                 // PI controller: fac = err^expo1 / facold^beta / safe, bounded to [1/10, 5].
                 let ln_err = err.ln(); // −∞ for err = 0: fac → lower bound, growth ×10
-                let fac =
-                    ((EXPO1 * ln_err - BETA * self.ln_facold).exp() / SAFE).clamp(FACC2, FACC1);
+                let fac = ((EXPO1 * ln_err - BETA * self.ln_facold).exp() / SAFE).clamp(FACC2, FACC1);
                 // A step shortened to land on t_limit says little about the natural step size:
                 // keep the proposal it was cut from (if the shortened step suggests more, fine)
                 // and do not let its small error enter the PI history.
@@ -402,13 +393,8 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
 
                 let mut q2 = [0.0; N];
                 for i in 0..N {
-                    q2[i] = hs
-                        * (D1 * k1[i]
-                            + D3 * k3[i]
-                            + D4 * k4[i]
-                            + D5 * k5[i]
-                            + D6 * k6[i]
-                            + D7 * k7[i]);
+                    q2[i] =
+                        hs * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
                 }
                 self.seg = DenseSegment::hermite(t, t_new, hs, &y, &yn, &k1, &k7, &q2);
                 self.t = t_new;
@@ -494,10 +480,7 @@ mod tests {
     /// DOPRI5 with a fixed step h (error control disabled: atol huge, h_max = h).
     fn fixed<const N: usize>(h: f64) -> Dopri5<N> {
         let limits = Limits { h_max: h, ..Limits::default() };
-        Dopri5::new(Tolerances::new(1e-1, 1e6).unwrap(), limits)
-            .unwrap()
-            .with_initial_step(h)
-            .unwrap()
+        Dopri5::new(Tolerances::new(1e-1, 1e6).unwrap(), limits).unwrap().with_initial_step(h).unwrap()
     }
 
     fn max_abs_diff<const N: usize>(a: &[f64; N], b: &[f64; N]) -> f64 {
@@ -799,10 +782,7 @@ mod tests {
         eprintln!("{err}  ({:?})", st.stats());
         match err {
             Error::Integration { message, time, state } => {
-                assert!(
-                    message.contains("step size") || message.contains("non-finite"),
-                    "{message}"
-                );
+                assert!(message.contains("step size") || message.contains("non-finite"), "{message}");
                 // The numerical blow-up time differs from 1 by the global error (~1e-9 here).
                 assert!((time - 1.0).abs() < 1e-6, "stopped at {time}");
                 assert!(state[0].is_finite() && state[0] > 1e6);
@@ -917,8 +897,7 @@ mod bench {
     #[ignore]
     fn throughput() {
         let mut sys = GearLike { contact: true };
-        let mut st =
-            Dopri5::<6>::new(Tolerances::new(1e-8, 1e-10).unwrap(), Limits::default()).unwrap();
+        let mut st = Dopri5::<6>::new(Tolerances::new(1e-8, 1e-10).unwrap(), Limits::default()).unwrap();
         let y0 = [1.2, 0.0, 0.0, 0.0, 0.0, 0.0];
         st.reset(&sys, 0.0, &y0);
         let period = 2.0 * std::f64::consts::PI / 1.3;

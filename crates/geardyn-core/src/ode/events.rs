@@ -102,14 +102,7 @@ pub fn linear_crossing<const N: usize, St: Stepper<N>>(
 /// `tol` (plus a few ulp of x) away: i.e. the root side is chosen, not just a point near the
 /// root. Returns None if the values do not bracket a root or are NaN. A NaN from g during the
 /// iteration counts as the sign of gb.
-pub fn brent_root(
-    mut g: impl FnMut(f64) -> f64,
-    a: f64,
-    b: f64,
-    ga: f64,
-    gb: f64,
-    tol: f64,
-) -> Option<f64> {
+pub fn brent_root(mut g: impl FnMut(f64) -> f64, a: f64, b: f64, ga: f64, gb: f64, tol: f64) -> Option<f64> {
     if ga.is_nan() || gb.is_nan() {
         return None;
     }
@@ -136,14 +129,7 @@ pub fn brent_root(
 
 /// Brent's zeroin on a strict bracket (fa, fb nonzero, opposite signs, not NaN); returns the
 /// final bracket end on fb's side, or an exact zero.
-fn brent_bracketed(
-    g: &mut impl FnMut(f64) -> f64,
-    a0: f64,
-    b0: f64,
-    fa0: f64,
-    fb0: f64,
-    tol: f64,
-) -> f64 {
+fn brent_bracketed(g: &mut impl FnMut(f64) -> f64, a0: f64, b0: f64, fa0: f64, fb0: f64, tol: f64) -> f64 {
     let target_positive = fb0 > 0.0;
     let tol = if tol.is_finite() && tol > 0.0 { tol } else { 0.0 };
     let (mut a, mut b, mut fa, mut fb) = (a0, b0, fa0, fb0);
@@ -316,8 +302,7 @@ mod tests {
     /// relative), dominates.
     #[test]
     fn events_on_integrated_oscillator() {
-        let mut st =
-            Dopri5::<2>::new(Tolerances::new(1e-12, 1e-14).unwrap(), Limits::default()).unwrap();
+        let mut st = Dopri5::<2>::new(Tolerances::new(1e-12, 1e-14).unwrap(), Limits::default()).unwrap();
         let sys = Oscillator;
         st.reset(&sys, 0.0, &[1.0, 0.0]);
         let mut inside_pos = true;

@@ -121,10 +121,7 @@ impl Tolerances {
             ));
         }
         if !(self.atol.is_finite() && self.atol > 0.0) {
-            return Err(Error::invalid(
-                "atol",
-                format!("must be finite and > 0, got {}", self.atol),
-            ));
+            return Err(Error::invalid("atol", format!("must be finite and > 0, got {}", self.atol)));
         }
         Ok(())
     }
@@ -168,10 +165,7 @@ impl Limits {
             return Err(Error::invalid("max_steps", "must be ≥ 1"));
         }
         if !(self.h_min.is_finite() && self.h_min >= 0.0) {
-            return Err(Error::invalid(
-                "h_min",
-                format!("must be finite and ≥ 0, got {}", self.h_min),
-            ));
+            return Err(Error::invalid("h_min", format!("must be finite and ≥ 0, got {}", self.h_min)));
         }
         if self.h_max.is_nan() || self.h_max <= 0.0 || self.h_max < self.h_min {
             return Err(Error::invalid(
@@ -295,10 +289,7 @@ pub(crate) fn check_cut(t_cut: f64, t_prev: f64, t: f64) -> Result<()> {
     if t_cut >= t_prev && t_cut <= t {
         Ok(())
     } else {
-        Err(Error::invalid(
-            "t_cut",
-            format!("must lie in the last step [{t_prev:e}, {t:e}], got {t_cut:e}"),
-        ))
+        Err(Error::invalid("t_cut", format!("must lie in the last step [{t_prev:e}, {t:e}], got {t_cut:e}")))
     }
 }
 

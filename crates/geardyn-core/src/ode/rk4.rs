@@ -6,8 +6,8 @@
 #![allow(clippy::needless_range_loop)] // fixed-size arrays, several operands per index
 
 use super::{
-    all_finite, bad_limit, check_cut, check_dim, integration_error, DenseSegment, Limits,
-    OdeSystem, Stats, Status, Stepper,
+    all_finite, bad_limit, check_cut, check_dim, integration_error, DenseSegment, Limits, OdeSystem, Stats,
+    Status, Stepper,
 };
 use crate::error::{Error, Result};
 
@@ -88,9 +88,7 @@ impl<const N: usize> Rk4<N> {
     fn prepare<S: OdeSystem<N> + ?Sized>(&mut self, sys: &S) -> Result<()> {
         match self.status {
             Status::Ready => Ok(()),
-            Status::Uninit => {
-                Err(Error::invalid("stepper", "reset(t, y) must be called before step"))
-            }
+            Status::Uninit => Err(Error::invalid("stepper", "reset(t, y) must be called before step")),
             Status::BadState => Err(integration_error(
                 "non-finite initial time or state given to reset".into(),
                 self.t,
@@ -386,8 +384,7 @@ mod tests {
         }
         assert_eq!((st.t(), *st.y()), (t, y));
         // max_steps
-        let mut st =
-            Rk4::<2>::with_limits(0.01, Limits { max_steps: 5, ..Limits::default() }).unwrap();
+        let mut st = Rk4::<2>::with_limits(0.01, Limits { max_steps: 5, ..Limits::default() }).unwrap();
         st.reset(&Oscillator, 0.0, &[1.0, 0.0]);
         for _ in 0..5 {
             st.step(&Oscillator, 1.0).unwrap();

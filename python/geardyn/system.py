@@ -1,0 +1,257 @@
+"""GearBearingSystem: the parameters of the dynamic model (MODEL.md §4) and its scales.
+
+SI inputs are validated where they enter; `dimensionless()` gives the parameters the Rust core
+integrates, `mesh_spec()` the stiffness hand-over. Scales: τ = ω_n t with ω_n = sqrt(k̄/m_e),
+k̄ the DTVMS mean for *every* stiffness model (so the same Ω is the same speed), lengths over
+b_c (default: the half backlash b), forces over k̄ b_c. Ω = ω_h/ω_n is the dimensionless mesh
+frequency; pinion speed n1 = 60 Ω ω_n / (2π z1) rpm.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cached_property
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from geardyn import _core
+from geardyn.config import load_config, preset_path
+from geardyn.geometry import GearPair
+from geardyn.stiffness import fourier_fit, mesh_stiffness
+
+StiffnessModel = Literal["dtvms", "fttvms", "fttvms_free", "rectangular", "constant"]
+Form = Literal["3dof", "4dof", "torsional"]
+FORM_CORE = {"3dof": "bearing3", "4dof": "bearing4", "torsional": "torsional"}
+STATE_NAMES = {
+    "3dof": ["y1", "y2", "x", "y1_dot", "y2_dot", "x_dot"],
+    "4dof": ["y1", "y2", "s1", "s2", "y1_dot", "y2_dot", "s1_dot", "s2_dot"],
+    "torsional": ["x", "x_dot"],
+}
+
+
+class TEHarmonic(BaseModel):
+    """One harmonic of the static transmission error e(t) = A cos(r ω_h t + ψ)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+    order: float = Field(1.0, gt=0, le=100, description="r, in orders of the mesh frequency")
+    amplitude: float = Field(ge=0, le=1e-3, description="A [m]")
+    phase: float = Field(0.0, ge=-2 * math.pi, le=2 * math.pi, description="ψ [rad]")
+
+
+class FourierCoefficients(BaseModel):
+    """k(θ) = a0 + Σ a_i cos(i w θ) + b_i sin(i w θ), θ the pinion angle [rad], in N/m."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+    a0: float = Field(gt=0)
+    a: list[float] = Field(min_length=1)
+    b: list[float] = Field(min_length=1)
+    w: float = Field(gt=0)
+
+    @model_validator(mode="after")
+    def _same_order(self) -> FourierCoefficients:
+        if len(self.a) != len(self.b):
+            raise ValueError(f"fourier_coefficients: a has {len(self.a)} terms, b has {len(self.b)}")
+        return self
+
+
+class GearBearingSystem(BaseModel):
+    """The gear-bearing system with backlash and friction (MODEL.md §4), in SI units."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+    pair: GearPair
+    mu: float = Field(0.1, ge=0, le=0.5, description="coefficient of friction")
+    stiffness: StiffnessModel = "dtvms"
+    fourier_order: int = Field(8, ge=1, le=200)
+    fourier_window_periods: float = Field(5.0, ge=0.5, le=1000)
+    mass_pinion: float = Field(gt=0, le=1e4, description="m1 [kg]")
+    mass_gear: float = Field(gt=0, le=1e4, description="m2 [kg]")
+    inertia_pinion: float | None = Field(None, gt=0, description="I1 [kg m²] (default ½ m1 R1²)")
+    inertia_gear: float | None = Field(None, gt=0, description="I2 [kg m²] (default ½ m2 R2²)")
+    bearing_stiffness_pinion: float = Field(gt=0, le=1e13, description="k1 [N/m]")
+    bearing_stiffness_gear: float = Field(gt=0, le=1e13, description="k2 [N/m]")
+    bearing_damping_pinion: float = Field(ge=0, le=1e9, description="c1 [N s/m]")
+    bearing_damping_gear: float = Field(ge=0, le=1e9, description="c2 [N s/m]")
+    bearing_preload_pinion: float = Field(0.0, description="F_b1 [N]")
+    bearing_preload_gear: float = Field(0.0, description="F_b2 [N]")
+    load_torque: float = Field(ge=0, le=1e6, description="T1 on the pinion [N m]")
+    half_backlash: float = Field(gt=0, le=1e-2, description="b [m] (backlash 2b)")
+    te: list[TEHarmonic] = Field(default_factory=list, description="static transmission error")
+    mesh_damping_ratio: float = Field(ge=0, le=2, description="ζ_m")
+    length_scale: float | None = Field(None, gt=0, le=1e-2, description="b_c [m] (default b)")
+    form: Form = "3dof"
+    rectangular_levels: tuple[float, float] | None = Field(
+        None, description="rectangular model: (double, single) contact stiffness [N/m]; default the "
+        "DTVMS means over the two zones")
+    constant_stiffness: float | None = Field(None, gt=0, description="constant model [N/m]; default k̄")
+    fourier_coefficients: FourierCoefficients | None = Field(
+        None, description="fttvms given directly (e.g. the paper's Table 2) instead of fitted")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _te_shorthand(cls, data: Any) -> Any:
+        """Accept te_amplitude (+ te_phase) for the common one-harmonic case."""
+        if isinstance(data, dict) and "te_amplitude" in data:
+            data = dict(data)
+            if "te" in data:
+                raise ValueError("give te or te_amplitude, not both")
+            amp = data.pop("te_amplitude")
+            phase = data.pop("te_phase", 0.0)
+            data["te"] = [] if amp == 0 else [{"order": 1.0, "amplitude": amp, "phase": phase}]
+        return data
+
+    # -- construction ---------------------------------------------------------------------
+    @classmethod
+    def from_preset(cls, name: str = "chen2026", **overrides: Any) -> GearBearingSystem:
+        return cls.from_config(load_config(preset_path(name)), **overrides)
+
+    @classmethod
+    def from_config(cls, config: dict[str, Any], **overrides: Any) -> GearBearingSystem:
+        """From a config's [pair] and [system] tables (+ [stiffness] mu); kwargs override."""
+        if "system" not in config:
+            raise ValueError("config has no [system] table")
+        data = dict(config["system"])
+        data.setdefault("mu", config.get("stiffness", {}).get("mu", 0.1))
+        data.setdefault("fourier_order", config.get("stiffness", {}).get("order", 8))
+        data["pair"] = GearPair.from_config(config)
+        data.update(overrides)
+        return cls.model_validate(data)
+
+    def with_(self, **changes: Any) -> GearBearingSystem:
+        """A copy with fields changed (validated again)."""
+        return type(self).model_validate({**self.model_dump(exclude={"pair"}), "pair": self.pair, **changes})
+
+    # -- derived scales -----------------------------------------------------------------------
+    @cached_property
+    def dtvms(self):
+        """The exact piecewise DTVMS (MeshStiffness) at this μ."""
+        return mesh_stiffness(self.pair, self.mu)
+
+    @cached_property
+    def fourier(self):
+        """The Fourier series used by the fttvms models: given, exact (w = z1) or free-frequency."""
+        if self.fourier_coefficients is not None:
+            return self.fourier_coefficients
+        return fourier_fit(self.dtvms, self.fourier_order, free_frequency=self.stiffness == "fttvms_free",
+                           window_periods=self.fourier_window_periods)
+
+    @property
+    def inertias(self) -> tuple[float, float]:
+        r1, r2 = self.pair.tooth("pinion").pitch_radius, self.pair.tooth("gear").pitch_radius
+        i1 = self.inertia_pinion if self.inertia_pinion is not None else 0.5 * self.mass_pinion * r1**2
+        i2 = self.inertia_gear if self.inertia_gear is not None else 0.5 * self.mass_gear * r2**2
+        return i1, i2
+
+    @property
+    def mean_stiffness(self) -> float:
+        """k̄ [N/m]: the DTVMS mean, the stiffness scale of every model."""
+        return self.dtvms.mean
+
+    @property
+    def equivalent_mass(self) -> float:
+        """m_e = 1 / (Rb1²/I1 + Rb2²/I2) [kg]."""
+        i1, i2 = self.inertias
+        rb1, rb2 = self.pair.tooth("pinion").base_radius, self.pair.tooth("gear").base_radius
+        return 1.0 / (rb1**2 / i1 + rb2**2 / i2)
+
+    @property
+    def natural_frequency(self) -> float:
+        """ω_n = sqrt(k̄ / m_e) [rad/s]."""
+        return math.sqrt(self.mean_stiffness / self.equivalent_mass)
+
+    @property
+    def scale_length(self) -> float:
+        """b_c [m]."""
+        return self.length_scale if self.length_scale is not None else self.half_backlash
+
+    @property
+    def static_load(self) -> float:
+        """W = T1 / Rb1 [N]."""
+        return self.load_torque / self.pair.tooth("pinion").base_radius
+
+    def rpm(self, omega) -> np.ndarray:
+        """Pinion speed [rpm] at dimensionless mesh frequency Ω."""
+        return 60.0 * np.asarray(omega) * self.natural_frequency / (2 * math.pi * self.pair.pinion.z)
+
+    def omega_from_rpm(self, rpm) -> np.ndarray:
+        return np.asarray(rpm) * 2 * math.pi * self.pair.pinion.z / (60.0 * self.natural_frequency)
+
+    def dimensionless(self) -> dict[str, Any]:
+        """The parameters the core integrates (crates/geardyn-core/src/model/mod.rs, Params)."""
+        me, wn, kbar, bc = self.equivalent_mass, self.natural_frequency, self.mean_stiffness, self.scale_length
+        m = (self.mass_pinion, self.mass_gear)
+        i1, i2 = self.inertias
+        rb1, rb2 = self.pair.tooth("pinion").base_radius, self.pair.tooth("gear").base_radius
+        return {
+            "mass_ratio": [me / m[0], me / m[1]],
+            "bearing_stiffness": [self.bearing_stiffness_pinion / (m[0] * wn**2),
+                                  self.bearing_stiffness_gear / (m[1] * wn**2)],
+            "bearing_damping": [self.bearing_damping_pinion / (m[0] * wn),
+                                self.bearing_damping_gear / (m[1] * wn)],
+            "preload": [self.bearing_preload_pinion / (m[0] * wn**2 * bc),
+                        self.bearing_preload_gear / (m[1] * wn**2 * bc)],
+            "mesh_damping": 2.0 * self.mesh_damping_ratio,
+            "load": self.static_load / (kbar * bc),
+            "half_backlash": self.half_backlash / bc,
+            "mu": self.mu,
+            "arm_coef": [me * rb1 / i1, me * rb2 / i2],
+            "rot_coef": [me * rb1**2 / i1, me * rb2**2 / i2],
+            "te": [(h.order, h.amplitude / bc, h.phase) for h in self.te],
+        }
+
+    def mesh_spec(self) -> dict[str, Any]:
+        """The stiffness hand-over to the core: provider + pair pieces (load shares, friction)."""
+        k, pair = self.dtvms, self.pair
+        pieces = {"pieces": [(p.lo, p.hi, p.friction_sign, p.coeffs.tolist()) for p in k.pieces],
+                  "contact_ratio": pair.contact_ratio}
+        spec: dict[str, Any] = {"pairs": pieces}
+        if self.stiffness == "dtvms":
+            spec.update(kind="piecewise", scale=1.0 / k.mean)
+        elif self.stiffness in ("fttvms", "fttvms_free"):
+            f = self.fourier
+            spec.update(kind="fourier", a0=f.a0 / k.mean, a=(np.asarray(f.a) / k.mean).tolist(),
+                        b=(np.asarray(f.b) / k.mean).tolist(), w_over_z1=f.w / pair.pinion.z)
+        elif self.stiffness == "rectangular":
+            spec.update(kind="rectangular", **self._rectangular_levels())
+        else:
+            value = self.constant_stiffness or k.mean
+            spec.update(kind="constant", value=value / k.mean)
+        if self.mu > 0:
+            spec["friction"] = {"rho_start": pair.contact_start, "base_pitch": pair.base_pitch,
+                                "loa_length": pair.line_of_action_length}
+        return spec
+
+    def _rectangular_levels(self) -> dict[str, float]:
+        """(double, single) over k̄: given, or the DTVMS means of the two contact zones."""
+        k, eps = self.dtvms, self.pair.contact_ratio
+        frac = eps - math.floor(eps)
+        if self.rectangular_levels is not None:
+            kd, ks = self.rectangular_levels
+        else:
+            u = (np.arange(20000) + 0.5) / 20000
+            km = k.core.mesh(u)
+            kd, ks = km[u < frac].mean(), km[u >= frac].mean()
+        return {"double": kd / k.mean, "single": ks / k.mean, "double_fraction": frac}
+
+    @cached_property
+    def core(self):
+        """The compiled model (geardyn._core.Model)."""
+        return _core.Model(self.dimensionless(), self.mesh_spec(), FORM_CORE[self.form])
+
+    def static_state(self) -> np.ndarray:
+        """Static equilibrium in drive contact under the mean stiffness, at rest (the default
+        initial state): δ = b + W/k̄, bearings deflected by the mean force."""
+        p = self.dimensionless()
+        f = p["load"]
+        delta = p["half_backlash"] + f
+        e0 = sum(a * math.cos(ph) for _, a, ph in p["te"])
+        y1 = (-p["mass_ratio"][0] * f + p["preload"][0]) / p["bearing_stiffness"][0]
+        y2 = (p["mass_ratio"][1] * f - p["preload"][1]) / p["bearing_stiffness"][1]
+        if self.form == "torsional":
+            return np.array([delta + e0, 0.0])
+        x = delta + e0 - y1 + y2
+        if self.form == "3dof":
+            return np.array([y1, y2, x, 0.0, 0.0, 0.0])
+        return np.array([y1, y2, x, 0.0, 0.0, 0.0, 0.0, 0.0])  # s1 = x, s2 = 0
