@@ -8,7 +8,9 @@ from geardyn._core import GeardynError, IntegrationError
 from geardyn._core import __version__ as _core_version
 from geardyn.config import load_config
 from geardyn.geometry import Gear, GearPair
+from geardyn.simulate import simulate  # noqa: E402  (the function shadows its module name)
 from geardyn.stiffness import FourierFit, MeshStiffness, fourier_fit, mesh_stiffness
+from geardyn.system import GearBearingSystem
 
 __version__ = "0.1.0"
 assert _core_version == __version__, "python package and compiled core versions differ"
@@ -16,6 +18,7 @@ assert _core_version == __version__, "python package and compiled core versions 
 __all__ = [
     "FourierFit",
     "Gear",
+    "GearBearingSystem",
     "GearPair",
     "GeardynError",
     "IntegrationError",
@@ -23,4 +26,5 @@ __all__ = [
     "fourier_fit",
     "load_config",
     "mesh_stiffness",
+    "simulate",
 ]

@@ -69,8 +69,8 @@ def simulate(
     periods: int = 100,
     samples_per_period: int = 64,
     method: Method = "dopri5",
-    rtol: float = 1e-9,
-    atol: float = 1e-11,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
     initial_state=None,
     *,
     rpm: float | None = None,
@@ -78,6 +78,7 @@ def simulate(
     strobe_phase: float = 0.0,
     record_events: bool = True,
     energy: bool = False,
+    max_steps: int = 2_000_000_000,
 ):
     """Integrate `transient` mesh periods, then record `periods` of them.
 
@@ -86,7 +87,6 @@ def simulate(
     Returns an xarray.Dataset: time histories on `samples_per_period` uniform samples per
     mesh period, the contact-event log, the stroboscopic points, ratios and counts in attrs.
     """
-    import xarray as xr
 
     from geardyn.io import provenance
 
@@ -100,7 +100,8 @@ def simulate(
         raise ValueError(f"strobe_phase must be in [0, 1), got {strobe_phase!r}")
     opts = solver_options(method, rtol, atol, steps_per_period)
     opts.update(transient=transient, periods=periods, samples_per_period=samples_per_period,
-                strobe_phase=float(strobe_phase), record_events=bool(record_events), energy=bool(energy))
+                strobe_phase=float(strobe_phase), record_events=bool(record_events), energy=bool(energy),
+                max_steps=_check_int("max_steps", max_steps, 1, 2**62))
     y0 = initial_state_of(system, initial_state)
     t0 = time.perf_counter()
     raw = system.core.simulate(omega, y0.tolist(), opts)

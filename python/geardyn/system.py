@@ -121,7 +121,10 @@ class GearBearingSystem(BaseModel):
 
     def with_(self, **changes: Any) -> GearBearingSystem:
         """A copy with fields changed (validated again)."""
-        return type(self).model_validate({**self.model_dump(exclude={"pair"}), "pair": self.pair, **changes})
+        data = self.model_dump(exclude={"pair"})
+        if "te_amplitude" in changes:  # the shorthand replaces the list
+            data.pop("te")
+        return type(self).model_validate({**data, "pair": self.pair, **changes})
 
     # -- derived scales -----------------------------------------------------------------------
     @cached_property

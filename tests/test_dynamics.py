@@ -1,0 +1,184 @@
+"""gd.simulate on the real model: exact references, consistency of forms, work balance, errors."""
+
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import geardyn as gd
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return gd.GearBearingSystem.from_preset("chen2026")
+
+
+def linear_system(paper, **kw):
+    """Constant stiffness, no friction, heavy load: δ never leaves the drive side."""
+    return paper.with_(stiffness="constant", mu=0.0, load_torque=200.0, te_amplitude=2e-6, **kw)
+
+
+def linear_response(sys, omega):
+    """Complex amplitudes (Ŷ1, Ŷ2, X̂, Δ̂) of the 3-DOF linear system forced by e = A cos Ωτ."""
+    p = sys.dimensionless()
+    r1, r2 = p["mass_ratio"]
+    k1, k2 = p["bearing_stiffness"]
+    d1, d2 = p["bearing_damping"]
+    c, a = p["mesh_damping"], p["te"][0][1]
+    s = 1j * omega
+    z = 1.0 + c * s  # κ + c s, κ = 1 (constant model at k̄)
+    # unknowns Y1, Y2, X; Δ = X + Y1 − Y2 − A
+    m = np.array([
+        [s * s + d1 * s + k1 + r1 * z, -r1 * z, r1 * z],
+        [-r2 * z, s * s + d2 * s + k2 + r2 * z, -r2 * z],
+        [z, -z, s * s + z],
+    ])
+    rhs = np.array([r1 * z * a, -r2 * z * a, z * a])
+    y1, y2, x = np.linalg.solve(m, rhs)
+    return y1, y2, x, x + y1 - y2 - a
+
+
+def static_part(sys):
+    p = sys.dimensionless()
+    f = p["load"]
+    y1 = -p["mass_ratio"][0] * f / p["bearing_stiffness"][0]
+    y2 = p["mass_ratio"][1] * f / p["bearing_stiffness"][1]
+    return y1, y2, p["half_backlash"] + f - y1 + y2  # Δ_static = b + f, E's mean is 0
+
+
+@pytest.mark.parametrize("omega", [0.4, 0.95, 1.6])
+def test_linear_steady_amplitude_matches_closed_form(paper, omega):
+    sys = linear_system(paper)
+    y1, y2, x, dhat = linear_response(sys, omega)
+    s1, s2, sx = static_part(sys)
+    w = omega
+    y0 = [s1 + y1.real, s2 + y2.real, sx + x.real, -w * y1.imag, -w * y2.imag, -w * x.imag]
+    n = 64
+    ds = gd.simulate(sys, omega=omega, transient=20, periods=1, samples_per_period=n,
+                     rtol=1e-12, atol=1e-14, initial_state=y0)
+    delta = ds.delta.values / sys.scale_length
+    c1 = 2 * np.fft.rfft(delta)[1] / n  # uniform samples: the harmonic exactly
+    assert abs(c1) == pytest.approx(abs(dhat), rel=1e-8)
+    assert ds.attrs["disengagement_ratio"] == 0.0
+
+
+def test_three_and_four_dof_forms_give_the_same_delta(paper):
+    kw = dict(omega=0.8, transient=0, periods=40, samples_per_period=16, rtol=1e-11, atol=1e-13)
+    d3 = gd.simulate(paper, **kw)
+    d4 = gd.simulate(paper.with_(form="4dof"), **kw)
+    assert d3.attrs["contact_loss_count"] > 0  # through impacts, with friction and DTVMS
+    np.testing.assert_allclose(d4.delta.values, d3.delta.values, rtol=0, atol=1e-7 * paper.scale_length)
+
+
+@pytest.mark.parametrize("omega", [0.8, 0.97])
+def test_work_balance_on_the_paper_preset(paper, omega):
+    ds = gd.simulate(paper, omega=omega, transient=100, periods=20, samples_per_period=0,
+                     rtol=1e-11, atol=1e-13, energy=True)
+    a = ds.attrs
+    net = a["work_load"] + a["work_te"] + a["work_parametric"] - a["work_bearing"] - a["work_mesh"] - a["work_friction"]
+    dissipation = a["work_bearing"] + a["work_mesh"] + abs(a["work_friction"])
+    assert abs(net - a["work_energy_change"]) <= 1e-6 * dissipation
+
+
+def test_dataset_contents(paper):
+    ds = gd.simulate(paper, omega=0.97, transient=50, periods=30, samples_per_period=32)
+    assert ds.sizes["time"] == 30 * 32 and ds.sizes["strobe"] == 30
+    for v in ("delta", "delta_dot", "y1", "y2", "y1_dot", "y2_dot", "mesh_force",
+              "friction_torque_pinion", "contact_state"):
+        assert v in ds and "units" in ds[v].attrs or v == "contact_state"
+    kinds = ds.event_kind.values
+    assert (kinds == 0).sum() == ds.attrs["contact_loss_count"]
+    assert ds.attrs["drive_side_ratio"] + ds.attrs["disengagement_ratio"] + ds.attrs["back_side_ratio"] == \
+        pytest.approx(1.0, abs=1e-12)
+    sep = ds.contact_state.values == 1
+    assert np.all(ds.mesh_force.values[sep] == 0)
+    # the sampled separated fraction estimates the exact ratio
+    assert sep.mean() == pytest.approx(ds.attrs["disengagement_ratio"], abs=0.05)
+    assert ds.attrs["rpm"] == pytest.approx(float(paper.rpm(0.97)))
+    assert ds.attrs["solver_steps"] > 0 and ds.attrs["wall_time_s"] > 0
+
+
+def test_rpm_and_omega_are_the_same_speed(paper):
+    rpm = float(paper.rpm(0.97))
+    a = gd.simulate(paper, rpm=rpm, transient=5, periods=5, samples_per_period=8)
+    b = gd.simulate(paper, omega=0.97, transient=5, periods=5, samples_per_period=8)
+    np.testing.assert_allclose(a.delta.values, b.delta.values, rtol=1e-9)
+
+
+def test_fttvms_and_dtvms_share_the_scale(paper):
+    f = paper.with_(stiffness="fttvms")
+    assert f.natural_frequency == paper.natural_frequency
+    spec = f.mesh_spec()
+    assert spec["kind"] == "fourier" and spec["a0"] == pytest.approx(1.0, rel=1e-9)
+
+
+def test_paper_table2_coefficients_can_drive_the_model(paper):
+    from geardyn.reference import paper_fourier_coefficients
+
+    t = paper_fourier_coefficients()
+    sys = paper.with_(stiffness="fttvms", fourier_coefficients={
+        "a0": t["a"][0], "a": [t["a"][i] for i in range(1, 9)], "b": [t["b"][i] for i in range(1, 9)],
+        "w": t["w"]})
+    ds = gd.simulate(sys, omega=0.97, transient=20, periods=10, samples_per_period=8)
+    assert np.isfinite(ds.delta.values).all()
+
+
+def test_gil_is_released(paper):
+    counter = [0]
+    done = threading.Event()
+
+    def run():
+        gd.simulate(paper, omega=0.97, transient=3000, periods=1, samples_per_period=0)
+        done.set()
+
+    th = threading.Thread(target=run)
+    th.start()
+    t0 = time.perf_counter()
+    while not done.is_set():
+        counter[0] += 1
+    th.join()
+    assert time.perf_counter() - t0 > 0.02 and counter[0] > 1000
+
+
+@pytest.mark.parametrize("kwargs, exc, match", [
+    ({"omega": 0.0}, ValueError, "omega"),
+    ({"omega": float("nan")}, ValueError, "omega"),
+    ({"omega": -1}, ValueError, "omega"),
+    ({"omega": 1.0, "rpm": 1000}, ValueError, "exactly one"),
+    ({"omega": 1.0, "periods": 0}, ValueError, "periods"),
+    ({"omega": 1.0, "method": "euler"}, ValueError, "method"),
+    ({"omega": 1.0, "rtol": 0.5}, ValueError, "rtol"),
+    ({"omega": 1.0, "initial_state": [0.0] * 5}, ValueError, "initial_state"),
+    ({"omega": 1.0, "initial_state": [math.nan] * 6}, ValueError, "initial_state"),
+])
+def test_bad_simulation_input_refused(paper, kwargs, exc, match):
+    with pytest.raises(exc, match=match):
+        gd.simulate(paper, **kwargs)
+
+
+@pytest.mark.parametrize("field, value", [
+    ("mass_pinion", -1.0), ("mass_gear", float("nan")), ("bearing_stiffness_gear", 0.0),
+    ("half_backlash", -1e-5), ("mesh_damping_ratio", -0.1), ("mu", 0.7), ("stiffness", "splines"),
+])
+def test_bad_system_parameters_refused(paper, field, value):
+    with pytest.raises(ValueError, match=field):
+        paper.with_(**{field: value})
+
+
+def test_inconsistent_stiffness_data_refused(paper):
+    with pytest.raises(ValueError, match="fourier_coefficients"):
+        paper.with_(stiffness="fttvms", fourier_coefficients={"a0": 5e8, "a": [1.0, 2.0], "b": [1.0], "w": 19})
+    with pytest.raises(gd.GeardynError, match="piece 1 starts"):
+        gd._core.Model(paper.dimensionless(), {
+            "kind": "piecewise", "scale": 1.0,
+            "pairs": {"pieces": [(0.0, 0.5, -1.0, [1.0]), (0.6, 1.6, 1.0, [1.0])], "contact_ratio": 1.6}},
+            "bearing3")
+    with pytest.raises(gd.GeardynError, match="missing field"):
+        gd._core.Model({"mass_ratio": [1, 1]}, paper.mesh_spec(), "bearing3")
+
+
+def test_forced_failure_reports_time_and_state(paper):
+    with pytest.raises(gd.IntegrationError, match=r"integration failed at t = .*state = \["):
+        gd.simulate(paper, omega=0.97, transient=10, periods=10, max_steps=100)
