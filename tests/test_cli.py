@@ -22,8 +22,15 @@ def tvms_run(tmp_path_factory):
 
 def test_tvms_writes_every_file(tvms_run):
     out, s = tvms_run
-    for name in ("tvms.nc", "tvms.csv", "fourier_table.csv", "fourier_table.md",
-                 "fig4_tvms_mu.png", "fig5_dtvms_vs_fttvms.png", "tvms_components.png"):
+    for name in (
+        "tvms.nc",
+        "tvms.csv",
+        "fourier_table.csv",
+        "fourier_table.md",
+        "fig4_tvms_mu.png",
+        "fig5_dtvms_vs_fttvms.png",
+        "tvms_components.png",
+    ):
         assert (out / name).stat().st_size > 0, name
     assert sorted(s["files"]) == sorted(p.name for p in out.iterdir())
 
@@ -52,13 +59,16 @@ def test_table_lists_ours_beside_the_papers(tvms_run):
     assert float(row0["exact_a_i"]) == pytest.approx(s["fourier_exact"]["a0"], rel=1e-8)
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--set", "pair.module=-0.002"], "module"),
-    (["--set", "pair.pinion.bore_radius=0.05"], "pinion.bore_radius"),
-    (["--preset", "nosuch"], "unknown preset"),
-    (["--mu", "0.9"], "mu"),
-    (["--set", "novalue"], "key=value"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--set", "pair.module=-0.002"], "module"),
+        (["--set", "pair.pinion.bore_radius=0.05"], "pinion.bore_radius"),
+        (["--preset", "nosuch"], "unknown preset"),
+        (["--mu", "0.9"], "mu"),
+        (["--set", "novalue"], "key=value"),
+    ],
+)
 def test_bad_input_exits_2_with_a_message(tmp_path, args, message):
     r = runner.invoke(app, ["tvms", "--out", str(tmp_path), *args])
     assert r.exit_code == 2

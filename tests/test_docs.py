@@ -30,8 +30,9 @@ FAST_EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.py") if "slow" not
 
 @pytest.mark.parametrize("script", FAST_EXAMPLES, ids=lambda p: p.name)
 def test_example_runs(script, tmp_path):
-    r = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True,
-                       timeout=600)
+    r = subprocess.run(
+        [sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600
+    )
     assert r.returncode == 0, r.stderr[-2000:]
 
 

@@ -30,11 +30,13 @@ def linear_response(sys, omega):
     s = 1j * omega
     z = 1.0 + c * s  # κ + c s, κ = 1 (constant model at k̄)
     # unknowns Y1, Y2, X; Δ = X + Y1 − Y2 − A
-    m = np.array([
-        [s * s + d1 * s + k1 + r1 * z, -r1 * z, r1 * z],
-        [-r2 * z, s * s + d2 * s + k2 + r2 * z, -r2 * z],
-        [z, -z, s * s + z],
-    ])
+    m = np.array(
+        [
+            [s * s + d1 * s + k1 + r1 * z, -r1 * z, r1 * z],
+            [-r2 * z, s * s + d2 * s + k2 + r2 * z, -r2 * z],
+            [z, -z, s * s + z],
+        ]
+    )
     rhs = np.array([r1 * z * a, -r2 * z * a, z * a])
     y1, y2, x = np.linalg.solve(m, rhs)
     return y1, y2, x, x + y1 - y2 - a
@@ -56,8 +58,16 @@ def test_linear_steady_amplitude_matches_closed_form(paper, omega):
     w = omega
     y0 = [s1 + y1.real, s2 + y2.real, sx + x.real, -w * y1.imag, -w * y2.imag, -w * x.imag]
     n = 64
-    ds = gd.simulate(sys, omega=omega, transient=20, periods=1, samples_per_period=n,
-                     rtol=1e-12, atol=1e-14, initial_state=y0)
+    ds = gd.simulate(
+        sys,
+        omega=omega,
+        transient=20,
+        periods=1,
+        samples_per_period=n,
+        rtol=1e-12,
+        atol=1e-14,
+        initial_state=y0,
+    )
     delta = ds.delta.values / sys.scale_length
     c1 = 2 * np.fft.rfft(delta)[1] / n  # uniform samples: the harmonic exactly
     assert abs(c1) == pytest.approx(abs(dhat), rel=1e-8)
@@ -74,10 +84,25 @@ def test_three_and_four_dof_forms_give_the_same_delta(paper):
 
 @pytest.mark.parametrize("omega", [0.8, 0.97])
 def test_work_balance_on_the_paper_preset(paper, omega):
-    ds = gd.simulate(paper, omega=omega, transient=100, periods=20, samples_per_period=0,
-                     rtol=1e-11, atol=1e-13, energy=True)
+    ds = gd.simulate(
+        paper,
+        omega=omega,
+        transient=100,
+        periods=20,
+        samples_per_period=0,
+        rtol=1e-11,
+        atol=1e-13,
+        energy=True,
+    )
     a = ds.attrs
-    net = a["work_load"] + a["work_te"] + a["work_parametric"] - a["work_bearing"] - a["work_mesh"] - a["work_friction"]
+    net = (
+        a["work_load"]
+        + a["work_te"]
+        + a["work_parametric"]
+        - a["work_bearing"]
+        - a["work_mesh"]
+        - a["work_friction"]
+    )
     dissipation = a["work_bearing"] + a["work_mesh"] + abs(a["work_friction"])
     assert abs(net - a["work_energy_change"]) <= 1e-6 * dissipation
 
@@ -85,13 +110,23 @@ def test_work_balance_on_the_paper_preset(paper, omega):
 def test_dataset_contents(paper):
     ds = gd.simulate(paper, omega=0.97, transient=50, periods=30, samples_per_period=32)
     assert ds.sizes["time"] == 30 * 32 and ds.sizes["strobe"] == 30
-    for v in ("delta", "delta_dot", "y1", "y2", "y1_dot", "y2_dot", "mesh_force",
-              "friction_torque_pinion", "contact_state"):
+    for v in (
+        "delta",
+        "delta_dot",
+        "y1",
+        "y2",
+        "y1_dot",
+        "y2_dot",
+        "mesh_force",
+        "friction_torque_pinion",
+        "contact_state",
+    ):
         assert v in ds and "units" in ds[v].attrs or v == "contact_state"
     kinds = ds.event_kind.values
     assert (kinds == 0).sum() == ds.attrs["contact_loss_count"]
-    assert ds.attrs["drive_side_ratio"] + ds.attrs["disengagement_ratio"] + ds.attrs["back_side_ratio"] == \
-        pytest.approx(1.0, abs=1e-12)
+    assert ds.attrs["drive_side_ratio"] + ds.attrs["disengagement_ratio"] + ds.attrs[
+        "back_side_ratio"
+    ] == pytest.approx(1.0, abs=1e-12)
     sep = ds.contact_state.values == 1
     assert np.all(ds.mesh_force.values[sep] == 0)
     # the sampled separated fraction estimates the exact ratio
@@ -118,9 +153,15 @@ def test_paper_table2_coefficients_can_drive_the_model(paper):
     from geardyn.reference import paper_fourier_coefficients
 
     t = paper_fourier_coefficients()
-    sys = paper.with_(stiffness="fttvms", fourier_coefficients={
-        "a0": t["a"][0], "a": [t["a"][i] for i in range(1, 9)], "b": [t["b"][i] for i in range(1, 9)],
-        "w": t["w"]})
+    sys = paper.with_(
+        stiffness="fttvms",
+        fourier_coefficients={
+            "a0": t["a"][0],
+            "a": [t["a"][i] for i in range(1, 9)],
+            "b": [t["b"][i] for i in range(1, 9)],
+            "w": t["w"],
+        },
+    )
     ds = gd.simulate(sys, omega=0.97, transient=20, periods=10, samples_per_period=8)
     assert np.isfinite(ds.delta.values).all()
 
@@ -142,26 +183,37 @@ def test_gil_is_released(paper):
     assert time.perf_counter() - t0 > 0.02 and counter[0] > 1000
 
 
-@pytest.mark.parametrize("kwargs, exc, match", [
-    ({"omega": 0.0}, ValueError, "omega"),
-    ({"omega": float("nan")}, ValueError, "omega"),
-    ({"omega": -1}, ValueError, "omega"),
-    ({"omega": 1.0, "rpm": 1000}, ValueError, "exactly one"),
-    ({"omega": 1.0, "periods": 0}, ValueError, "periods"),
-    ({"omega": 1.0, "method": "euler"}, ValueError, "method"),
-    ({"omega": 1.0, "rtol": 0.5}, ValueError, "rtol"),
-    ({"omega": 1.0, "initial_state": [0.0] * 5}, ValueError, "initial_state"),
-    ({"omega": 1.0, "initial_state": [math.nan] * 6}, ValueError, "initial_state"),
-])
+@pytest.mark.parametrize(
+    "kwargs, exc, match",
+    [
+        ({"omega": 0.0}, ValueError, "omega"),
+        ({"omega": float("nan")}, ValueError, "omega"),
+        ({"omega": -1}, ValueError, "omega"),
+        ({"omega": 1.0, "rpm": 1000}, ValueError, "exactly one"),
+        ({"omega": 1.0, "periods": 0}, ValueError, "periods"),
+        ({"omega": 1.0, "method": "euler"}, ValueError, "method"),
+        ({"omega": 1.0, "rtol": 0.5}, ValueError, "rtol"),
+        ({"omega": 1.0, "initial_state": [0.0] * 5}, ValueError, "initial_state"),
+        ({"omega": 1.0, "initial_state": [math.nan] * 6}, ValueError, "initial_state"),
+    ],
+)
 def test_bad_simulation_input_refused(paper, kwargs, exc, match):
     with pytest.raises(exc, match=match):
         gd.simulate(paper, **kwargs)
 
 
-@pytest.mark.parametrize("field, value", [
-    ("mass_pinion", -1.0), ("mass_gear", float("nan")), ("bearing_stiffness_gear", 0.0),
-    ("half_backlash", -1e-5), ("mesh_damping_ratio", -0.1), ("mu", 0.7), ("stiffness", "splines"),
-])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("mass_pinion", -1.0),
+        ("mass_gear", float("nan")),
+        ("bearing_stiffness_gear", 0.0),
+        ("half_backlash", -1e-5),
+        ("mesh_damping_ratio", -0.1),
+        ("mu", 0.7),
+        ("stiffness", "splines"),
+    ],
+)
 def test_bad_system_parameters_refused(paper, field, value):
     with pytest.raises(ValueError, match=field):
         paper.with_(**{field: value})
@@ -169,12 +221,19 @@ def test_bad_system_parameters_refused(paper, field, value):
 
 def test_inconsistent_stiffness_data_refused(paper):
     with pytest.raises(ValueError, match="fourier_coefficients"):
-        paper.with_(stiffness="fttvms", fourier_coefficients={"a0": 5e8, "a": [1.0, 2.0], "b": [1.0], "w": 19})
+        paper.with_(
+            stiffness="fttvms", fourier_coefficients={"a0": 5e8, "a": [1.0, 2.0], "b": [1.0], "w": 19}
+        )
     with pytest.raises(gd.GeardynError, match="piece 1 starts"):
-        gd._core.Model(paper.dimensionless(), {
-            "kind": "piecewise", "scale": 1.0,
-            "pairs": {"pieces": [(0.0, 0.5, -1.0, [1.0]), (0.6, 1.6, 1.0, [1.0])], "contact_ratio": 1.6}},
-            "bearing3")
+        gd._core.Model(
+            paper.dimensionless(),
+            {
+                "kind": "piecewise",
+                "scale": 1.0,
+                "pairs": {"pieces": [(0.0, 0.5, -1.0, [1.0]), (0.6, 1.6, 1.0, [1.0])], "contact_ratio": 1.6},
+            },
+            "bearing3",
+        )
     with pytest.raises(gd.GeardynError, match="missing field"):
         gd._core.Model({"mass_ratio": [1, 1]}, paper.mesh_spec(), "bearing3")
 

@@ -48,8 +48,10 @@ def test_free_frequency_fit_reports_w(k, exact):
 
 def test_fit_evaluates_and_tabulates(k, exact):
     theta = np.linspace(0, 2 * k.mesh_period, 50)
-    manual = exact.a0 + sum(exact.a[i] * np.cos((i + 1) * 19 * theta) +
-                            exact.b[i] * np.sin((i + 1) * 19 * theta) for i in range(8))
+    manual = exact.a0 + sum(
+        exact.a[i] * np.cos((i + 1) * 19 * theta) + exact.b[i] * np.sin((i + 1) * 19 * theta)
+        for i in range(8)
+    )
     np.testing.assert_allclose(exact(theta), manual, rtol=1e-13)
     rows = exact.table()
     assert len(rows) == 9 and rows[0]["b_i"] is None and rows[0]["w"] == 19

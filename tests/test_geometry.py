@@ -36,9 +36,13 @@ def test_hand_computed_radii(pair):
 
 def test_operating_pressure_angle_with_profile_shift():
     a0 = math.radians(20)
-    pr = gd.GearPair(pinion={"z": 19, "profile_shift": 0.3, "bore_radius": 0.008},
-                     gear={"z": 48, "profile_shift": 0.1, "bore_radius": 0.02},
-                     module=0.002, pressure_angle=a0, face_width=0.027)
+    pr = gd.GearPair(
+        pinion={"z": 19, "profile_shift": 0.3, "bore_radius": 0.008},
+        gear={"z": 48, "profile_shift": 0.1, "bore_radius": 0.02},
+        module=0.002,
+        pressure_angle=a0,
+        face_width=0.027,
+    )
     aw = pr.operating_pressure_angle
     assert inv(aw) == pytest.approx(inv(a0) + 2 * 0.4 * math.tan(a0) / 67, rel=1e-13)
     assert pr.centre_distance == pytest.approx(0.067 * math.cos(a0) / math.cos(aw))
@@ -52,8 +56,12 @@ def test_inv_inverse_roundtrip():
 
 
 def test_degrees_alias_and_exclusivity():
-    kw = dict(pinion={"z": 19, "bore_radius": 0.01}, gear={"z": 48, "bore_radius": 0.02},
-              module=0.002, face_width=0.027)
+    kw = dict(
+        pinion={"z": 19, "bore_radius": 0.01},
+        gear={"z": 48, "bore_radius": 0.02},
+        module=0.002,
+        face_width=0.027,
+    )
     assert gd.GearPair(pressure_angle_deg=20, **kw).pressure_angle == pytest.approx(math.radians(20))
     with pytest.raises(ValidationError, match="not both"):
         gd.GearPair(pressure_angle_deg=20, pressure_angle=0.3, **kw)
@@ -76,10 +84,16 @@ def make(pinion=None, gear=None, **kw):
         ({"pinion": {"z": 14, "profile_shift": 1.2}}, "pointed"),
         ({"pinion": {"bore_radius": 0.0166}}, "pinion.bore_radius"),
         ({"gear": {"bore_radius": 0.05}}, "gear.bore_radius"),
-        ({"pinion": {"z": 10, "bore_radius": 0.004},
-          "gear": {"z": 20, "profile_shift": -0.5, "bore_radius": 0.01},
-          "addendum_coefficient": 0.8, "dedendum_coefficient": 1.05,
-          "pressure_angle": math.radians(25)}, "interference: gear tip reaches below"),
+        (
+            {
+                "pinion": {"z": 10, "bore_radius": 0.004},
+                "gear": {"z": 20, "profile_shift": -0.5, "bore_radius": 0.01},
+                "addendum_coefficient": 0.8,
+                "dedendum_coefficient": 1.05,
+                "pressure_angle": math.radians(25),
+            },
+            "interference: gear tip reaches below",
+        ),
         ({"dedendum_coefficient": 0.9}, "interference: the pinion tip circle cuts"),
         ({"module": -0.002}, "module"),
         ({"face_width": float("nan")}, "face_width"),
@@ -97,17 +111,24 @@ def test_bad_geometry_is_refused_with_the_field_named(kwargs, match):
 
 def test_missing_field_is_named():
     with pytest.raises(ValidationError, match="face_width"):
-        gd.GearPair(pinion={"z": 19, "bore_radius": 0.01}, gear={"z": 48, "bore_radius": 0.02},
-                    module=0.002, pressure_angle=0.35)
+        gd.GearPair(
+            pinion={"z": 19, "bore_radius": 0.01},
+            gear={"z": 48, "bore_radius": 0.02},
+            module=0.002,
+            pressure_angle=0.35,
+        )
 
 
-nonpositive = st.one_of(st.floats(max_value=0.0, allow_nan=False), st.just(float("nan")),
-                        st.just(float("inf")), st.just(float("-inf")))
+nonpositive = st.one_of(
+    st.floats(max_value=0.0, allow_nan=False),
+    st.just(float("nan")),
+    st.just(float("inf")),
+    st.just(float("-inf")),
+)
 
 
 @settings(max_examples=40, deadline=None)
-@given(field=st.sampled_from(["module", "face_width", "youngs_modulus", "poisson_ratio"]),
-       value=nonpositive)
+@given(field=st.sampled_from(["module", "face_width", "youngs_modulus", "poisson_ratio"]), value=nonpositive)
 def test_nonpositive_or_nonfinite_inputs_refused(field, value):
     with pytest.raises(ValidationError, match=field):
         make(**{field: value})
@@ -144,8 +165,9 @@ def test_bore_beyond_root_refused(bore):
 @settings(max_examples=30, deadline=None)
 @given(z1=st.integers(18, 60), z2=st.integers(18, 150))
 def test_valid_standard_pairs_have_consistent_geometry(z1, z2):
-    pr = make(pinion={"z": z1, "bore_radius": 0.2 * z1 * 0.001},
-              gear={"z": z2, "bore_radius": 0.2 * z2 * 0.001})
+    pr = make(
+        pinion={"z": z1, "bore_radius": 0.2 * z1 * 0.001}, gear={"z": z2, "bore_radius": 0.2 * z2 * 0.001}
+    )
     assert 1.0 < pr.contact_ratio < 2.1
     assert 0.0 < pr.contact_start < pr.pitch_point < pr.contact_end < pr.line_of_action_length
     assert pr.tooth("pinion").root_below_base == (z1 <= 41)  # switch at z ≈ 41.45 (MODEL.md §1)

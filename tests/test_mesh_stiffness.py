@@ -31,8 +31,10 @@ def test_chebyshev_pieces_match_direct_evaluation(pair, k):
 def test_core_and_python_agree_on_the_mesh(pair, k):
     theta = np.linspace(0, 3 * k.mesh_period, 997)
     u = k.phase(theta)
-    py = sum(np.where(u + j < pair.contact_ratio, 1.0, 0.0) *
-             np.nan_to_num(k.pair_stiffness(u + j)) for j in range(2))
+    py = sum(
+        np.where(u + j < pair.contact_ratio, 1.0, 0.0) * np.nan_to_num(k.pair_stiffness(u + j))
+        for j in range(2)
+    )
     np.testing.assert_allclose(k(theta), py, rtol=1e-15)
 
 
@@ -98,8 +100,7 @@ def test_dataset_export_roundtrip(tmp_path, k):
     np.testing.assert_array_equal(back.k_bending.values, ds.k_bending.values)
     assert back.attrs["mean_stiffness_N_per_m"] == ds.attrs["mean_stiffness_N_per_m"]
     # per pair, components combine to the pair stiffness
-    comp = sum((1 / ds[f"k_{p}"]).sum("gear", skipna=False)
-               for p in ("bending", "shear", "axial", "fillet"))
+    comp = sum((1 / ds[f"k_{p}"]).sum("gear", skipna=False) for p in ("bending", "shear", "axial", "fillet"))
     recomposed = 1 / (comp + 1 / ds.k_hertz)
     np.testing.assert_allclose(recomposed.values, ds.k_pair.values, rtol=1e-12)
 

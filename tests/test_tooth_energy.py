@@ -68,8 +68,9 @@ def direct_compliances(tooth, alpha1, s_mu):
         t_lo = math.sqrt((rf / rb) ** 2 - 1)
         y_base = flank_point(t_lo, rb, a2)[1]
         u_straight = 0.0
-    u_inv = quad(lambda y: energy_density(y, half_thickness(y)), y_base, yc,
-                 epsabs=0, epsrel=1e-13, limit=400)[0]
+    u_inv = quad(
+        lambda y: energy_density(y, half_thickness(y)), y_base, yc, epsabs=0, epsrel=1e-13, limit=400
+    )[0]
     return 2.0 * (u_inv + u_straight)  # 1/k = 2U/F², F = 1
 
 

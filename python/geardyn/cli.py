@@ -15,8 +15,9 @@ import typer
 
 from geardyn import config as cfg
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
-                  help="geardyn: nonlinear dynamics of spur gear transmissions.")
+app = typer.Typer(
+    add_completion=False, no_args_is_help=True, help="geardyn: nonlinear dynamics of spur gear transmissions."
+)
 
 Preset = Annotated[str | None, typer.Option("--preset", help="built-in preset name (default chen2026)")]
 Config = Annotated[Path | None, typer.Option("--config", help="TOML config file")]
@@ -64,8 +65,12 @@ def tvms(
     preset: Preset = None,
     config: Config = None,
     sets: Sets = None,
-    mu: Annotated[list[float] | None, typer.Option("--mu", help="friction coefficient(s); the first is the "
-                                                   "main one (default: the preset's)")] = None,
+    mu: Annotated[
+        list[float] | None,
+        typer.Option(
+            "--mu", help="friction coefficient(s); the first is the main one (default: the preset's)"
+        ),
+    ] = None,
     order: Annotated[int | None, typer.Option("--order", help="Fourier order (default 8)")] = None,
     out: Out = Path("out/tvms"),
     as_json: Json = False,
@@ -75,15 +80,19 @@ def tvms(
 
     conf = _resolve(preset, config, sets)
     s = _run(jobs.tvms, conf, out, mus=mu, order=order)
-    _report(s, as_json, [
-        f"contact ratio        {s['contact_ratio']:.6f}",
-        f"mean k_m (μ = {s['mu']:g})    {s['mean_stiffness']:.5e} N/m   "
-        f"(min {s['min_stiffness']:.4e}, max {s['max_stiffness']:.4e})",
-        *[f"pitch-point step μ = {m:<5} {v:.4e} N/m" for m, v in s["pitch_step"].items()],
-        f"Fourier free fit     w = {s['fourier_free']['w']:.6f} "
-        f"({100 * s['fourier_free']['w_relative_error']:+.4f} % vs z1)",
-        f"wrote {len(s['files'])} files to {out}  ({s['wall_time_s']:.2f} s)",
-    ])
+    _report(
+        s,
+        as_json,
+        [
+            f"contact ratio        {s['contact_ratio']:.6f}",
+            f"mean k_m (μ = {s['mu']:g})    {s['mean_stiffness']:.5e} N/m   "
+            f"(min {s['min_stiffness']:.4e}, max {s['max_stiffness']:.4e})",
+            *[f"pitch-point step μ = {m:<5} {v:.4e} N/m" for m, v in s["pitch_step"].items()],
+            f"Fourier free fit     w = {s['fourier_free']['w']:.6f} "
+            f"({100 * s['fourier_free']['w_relative_error']:+.4f} % vs z1)",
+            f"wrote {len(s['files'])} files to {out}  ({s['wall_time_s']:.2f} s)",
+        ],
+    )
 
 
 def main() -> None:  # pragma: no cover - console entry

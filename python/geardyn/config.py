@@ -64,8 +64,9 @@ def apply_overrides(config: dict[str, Any], sets: list[str]) -> dict[str, Any]:
     return out
 
 
-def resolve(preset: str | None = None, config: str | Path | None = None,
-            sets: list[str] | None = None) -> dict[str, Any]:
+def resolve(
+    preset: str | None = None, config: str | Path | None = None, sets: list[str] | None = None
+) -> dict[str, Any]:
     """The config a command runs on: a preset or a file (not both), then the overrides."""
     if preset and config:
         raise ValueError("give --preset or --config, not both")

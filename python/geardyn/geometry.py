@@ -180,8 +180,10 @@ class GearPair(BaseModel):
                 f"ρ_e = {self.contact_end * 1e3:.4f} mm ≥ T1T2 = "
                 f"{self.line_of_action_length * 1e3:.4f} mm)"
             )
-        for name, rho in (("pinion", self.contact_start),
-                          ("gear", self.line_of_action_length - self.contact_end)):
+        for name, rho in (
+            ("pinion", self.contact_start),
+            ("gear", self.line_of_action_length - self.contact_end),
+        ):
             t = self.tooth(name)
             r_contact = math.hypot(t.base_radius, rho)
             if not t.root_below_base and r_contact < t.root_radius:
@@ -214,9 +216,7 @@ class GearPair(BaseModel):
                 base_radius=r * math.cos(a0),
                 tip_radius=r + (self.addendum_coefficient + g.profile_shift) * m,
                 root_radius=r - (self.dedendum_coefficient - g.profile_shift) * m,
-                half_tooth_angle=math.pi / (2 * g.z)
-                + 2 * g.profile_shift * math.tan(a0) / g.z
-                + inv(a0),
+                half_tooth_angle=math.pi / (2 * g.z) + 2 * g.profile_shift * math.tan(a0) / g.z + inv(a0),
                 bore_radius=g.bore_radius,
             )
         return out
@@ -302,9 +302,16 @@ class GearPair(BaseModel):
             "line_of_action_length_m": self.line_of_action_length,
             "centre_distance_m": self.centre_distance,
             "operating_pressure_angle_rad": self.operating_pressure_angle,
-            **{f"{n}_{k}": v for n, t in (("pinion", p), ("gear", g)) for k, v in (
-                ("pitch_radius_m", t.pitch_radius), ("base_radius_m", t.base_radius),
-                ("tip_radius_m", t.tip_radius), ("root_radius_m", t.root_radius),
-                ("half_tooth_angle_rad", t.half_tooth_angle),
-                ("root_half_angle_rad", t.root_half_angle))},
+            **{
+                f"{n}_{k}": v
+                for n, t in (("pinion", p), ("gear", g))
+                for k, v in (
+                    ("pitch_radius_m", t.pitch_radius),
+                    ("base_radius_m", t.base_radius),
+                    ("tip_radius_m", t.tip_radius),
+                    ("root_radius_m", t.root_radius),
+                    ("half_tooth_angle_rad", t.half_tooth_angle),
+                    ("root_half_angle_rad", t.root_half_angle),
+                )
+            },
         }

@@ -71,8 +71,13 @@ def paper_table2() -> dict | None:
     return paper_fourier_coefficients()
 
 
-def tvms(config: dict, out: Path, mus: list[float] | None = None, order: int | None = None,
-         free_window_periods: float = 5.0) -> dict:
+def tvms(
+    config: dict,
+    out: Path,
+    mus: list[float] | None = None,
+    order: int | None = None,
+    free_window_periods: float = 5.0,
+) -> dict:
     """TVMS job: curves, Table 2 coefficients, Figs. 4–5 and the components figure."""
     t0 = time.perf_counter()
     out = Path(out)
@@ -87,15 +92,28 @@ def tvms(config: dict, out: Path, mus: list[float] | None = None, order: int | N
     free = fourier_fit(k, order, free_frequency=True, window_periods=free_window_periods)
 
     ds = k.to_dataset()
-    ds["k_fttvms_exact"] = ("theta", exact(ds.theta.values),
-                            {"units": "N/m", "long_name": f"Fourier series, order {order}, w = z1"})
-    ds["k_fttvms_free"] = ("theta", free(ds.theta.values),
-                           {"units": "N/m", "long_name": f"Fourier fit, order {order}, w fitted"})
+    ds["k_fttvms_exact"] = (
+        "theta",
+        exact(ds.theta.values),
+        {"units": "N/m", "long_name": f"Fourier series, order {order}, w = z1"},
+    )
+    ds["k_fttvms_free"] = (
+        "theta",
+        free(ds.theta.values),
+        {"units": "N/m", "long_name": f"Fourier fit, order {order}, w fitted"},
+    )
     write_netcdf(ds, out / "tvms.nc")
     theta = ds.theta.values
-    _write_csv(out / "tvms.csv", ["theta_rad", *[f"k_mu_{mu:g}_N_per_m" for mu in all_mu],
-                                  "k_fttvms_exact_N_per_m", "k_fttvms_free_N_per_m"],
-               np.column_stack([theta, *[ks[mu](theta) for mu in all_mu], exact(theta), free(theta)]))
+    _write_csv(
+        out / "tvms.csv",
+        [
+            "theta_rad",
+            *[f"k_mu_{mu:g}_N_per_m" for mu in all_mu],
+            "k_fttvms_exact_N_per_m",
+            "k_fttvms_free_N_per_m",
+        ],
+        np.column_stack([theta, *[ks[mu](theta) for mu in all_mu], exact(theta), free(theta)]),
+    )
 
     fits = {"exact": exact, "free": free}
     header, rows = coefficient_table(fits, paper_table2())
@@ -104,15 +122,16 @@ def tvms(config: dict, out: Path, mus: list[float] | None = None, order: int | N
         f"Fourier coefficients of the TVMS (μ = {mu_main:g}, order {order}); "
         f"exact: w = {exact.w:g}; free: w = {free.w:.8f} "
         f"({100 * free.w_relative_error:+.4f} %, fitted on {free_window_periods:g} mesh periods)"
-        + (f"; paper: w = {paper_table2()['w']:.8f}" if paper_table2() else "") + "\n\n"
+        + (f"; paper: w = {paper_table2()['w']:.8f}" if paper_table2() else "")
+        + "\n\n"
         + markdown_table(header, rows)
     )
 
     figures = {
         "fig4_tvms_mu.png": plots.plot_tvms_mu({mu: ks[mu] for mu in FIG4_MU}),
         "fig5_dtvms_vs_fttvms.png": plots.plot_dtvms_vs_fttvms(
-            k, {f"FTTVMS exact (w = {exact.w:g})": exact,
-                f"FTTVMS free fit (w = {free.w:.4f})": free}),
+            k, {f"FTTVMS exact (w = {exact.w:g})": exact, f"FTTVMS free fit (w = {free.w:.4f})": free}
+        ),
         "tvms_components.png": plots.plot_components(k),
     }
     for name, fig in figures.items():

@@ -63,8 +63,9 @@ def _mark_breakpoints(ax, k, periods: float) -> None:
                 continue
             t = b.angle + i * k.mesh_period
             if t <= periods * k.mesh_period:
-                ax.axvline(_angle_deg(t), color="0.5", lw=0.7, ls=":",
-                           label=None if labelled else "pitch point")
+                ax.axvline(
+                    _angle_deg(t), color="0.5", lw=0.7, ls=":", label=None if labelled else "pitch point"
+                )
                 labelled = True
 
 
@@ -114,8 +115,13 @@ def plot_components(k):
             ax.plot(rho, 1 / c / GIGA, color="C4", label="Hertzian $k_h$")
             continue
         gear, part = key
-        ax.plot(rho, 1 / c / GIGA, color=colors[part], ls="-" if gear == "pinion" else "--",
-                label=f"{part}, {gear}")
+        ax.plot(
+            rho,
+            1 / c / GIGA,
+            color=colors[part],
+            ls="-" if gear == "pinion" else "--",
+            label=f"{part}, {gear}",
+        )
     total = 1 / sum(comp.values())
     ax.plot(rho, total / GIGA, color="k", lw=2, label="pair $k_j$")
     ax.axvline(pair.pitch_point * 1e3, color="0.5", lw=0.8, ls=":", label="pitch point")

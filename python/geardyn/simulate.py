@@ -33,8 +33,11 @@ def _check_omega(system: GearBearingSystem, omega, rpm) -> float:
         if not (isinstance(rpm, int | float) and math.isfinite(rpm) and rpm > 0):
             raise ValueError(f"rpm must be a finite number > 0, got {rpm!r}")
         omega = float(system.omega_from_rpm(rpm))
-    if isinstance(omega, bool) or not isinstance(omega, int | float | np.floating) or not (
-            math.isfinite(omega) and 0 < omega <= 1000):
+    if (
+        isinstance(omega, bool)
+        or not isinstance(omega, int | float | np.floating)
+        or not (math.isfinite(omega) and 0 < omega <= 1000)
+    ):
         raise ValueError(f"omega must be a number in (0, 1000], got {omega!r}")
     return float(omega)
 
@@ -45,8 +48,12 @@ def solver_options(method: Method, rtol: float, atol: float, steps_per_period: i
     for name, v, lo, hi in (("rtol", rtol, 1e-14, 1e-1), ("atol", atol, 1e-300, 1.0)):
         if isinstance(v, bool) or not isinstance(v, int | float) or not lo <= v <= hi:
             raise ValueError(f"{name} must be a number in [{lo:g}, {hi:g}], got {v!r}")
-    return {"method": method, "rtol": float(rtol), "atol": float(atol),
-            "steps_per_period": _check_int("steps_per_period", steps_per_period, 4, 2**24)}
+    return {
+        "method": method,
+        "rtol": float(rtol),
+        "atol": float(atol),
+        "steps_per_period": _check_int("steps_per_period", steps_per_period, 4, 2**24),
+    }
 
 
 def initial_state_of(system: GearBearingSystem, initial_state) -> np.ndarray:
@@ -55,8 +62,10 @@ def initial_state_of(system: GearBearingSystem, initial_state) -> np.ndarray:
         return system.static_state()
     y0 = np.asarray(initial_state, dtype=float)
     if y0.shape != (n,):
-        raise ValueError(f"initial_state must have {n} values {STATE_NAMES[system.form]} "
-                         f"(dimensionless, over b_c), got shape {y0.shape}")
+        raise ValueError(
+            f"initial_state must have {n} values {STATE_NAMES[system.form]} "
+            f"(dimensionless, over b_c), got shape {y0.shape}"
+        )
     if not np.all(np.isfinite(y0)):
         raise ValueError("initial_state must be finite")
     return y0
@@ -99,9 +108,15 @@ def simulate(
     if not (isinstance(strobe_phase, int | float) and 0 <= strobe_phase < 1):
         raise ValueError(f"strobe_phase must be in [0, 1), got {strobe_phase!r}")
     opts = solver_options(method, rtol, atol, steps_per_period)
-    opts.update(transient=transient, periods=periods, samples_per_period=samples_per_period,
-                strobe_phase=float(strobe_phase), record_events=bool(record_events), energy=bool(energy),
-                max_steps=_check_int("max_steps", max_steps, 1, 2**62))
+    opts.update(
+        transient=transient,
+        periods=periods,
+        samples_per_period=samples_per_period,
+        strobe_phase=float(strobe_phase),
+        record_events=bool(record_events),
+        energy=bool(energy),
+        max_steps=_check_int("max_steps", max_steps, 1, 2**62),
+    )
     y0 = initial_state_of(system, initial_state)
     t0 = time.perf_counter()
     raw = system.core.simulate(omega, y0.tolist(), opts)
@@ -128,12 +143,23 @@ def to_dataset(system: GearBearingSystem, omega: float, raw: dict):
         data[n] = (("time",), st[:, i] * scale, {"units": unit})
     data["delta"] = (("time",), obs[:, 0] * bc, {"units": "m", "long_name": "dynamic transmission error δ"})
     data["delta_dot"] = (("time",), obs[:, 1] * bc * wn, {"units": "m/s", "long_name": "δ̇"})
-    data["mesh_force"] = (("time",), obs[:, 2] * kbar * bc, {"units": "N", "long_name": "dynamic mesh force F"})
-    data["mesh_stiffness"] = (("time",), obs[:, 3] * kbar, {"units": "N/m", "long_name": "k_m in contact (0 separated)"})
+    data["mesh_force"] = (
+        ("time",),
+        obs[:, 2] * kbar * bc,
+        {"units": "N", "long_name": "dynamic mesh force F"},
+    )
+    data["mesh_stiffness"] = (
+        ("time",),
+        obs[:, 3] * kbar,
+        {"units": "N/m", "long_name": "k_m in contact (0 separated)"},
+    )
     data["friction_torque_pinion"] = (("time",), obs[:, 4] * kbar * bc, {"units": "N m"})
     data["friction_torque_gear"] = (("time",), obs[:, 5] * kbar * bc, {"units": "N m"})
-    data["contact_state"] = (("time",), obs[:, 6].astype(np.int8),
-                             {"flag_values": [0, 1, 2], "flag_meanings": " ".join(MODES)})
+    data["contact_state"] = (
+        ("time",),
+        obs[:, 6].astype(np.int8),
+        {"flag_values": [0, 1, 2], "flag_meanings": " ".join(MODES)},
+    )
     coords = {
         "time": ("time", t, {"units": "s"}),
         "tau": ("time", raw["sample_time"], {"units": "1", "long_name": "τ = ω_n t"}),
@@ -141,9 +167,16 @@ def to_dataset(system: GearBearingSystem, omega: float, raw: dict):
     }
     ev_state = raw["event_state"]
     data["event_time"] = (("event",), raw["event_time"] / wn, {"units": "s"})
-    data["event_kind"] = (("event",), raw["event_kind"].astype(np.int8),
-                          {"flag_values": [0, 1, 2, 3], "flag_meanings": " ".join(EVENT_KINDS)})
-    data["event_state"] = (("event", "state"), ev_state, {"units": "1", "long_name": "state over b_c (τ-derivatives)"})
+    data["event_kind"] = (
+        ("event",),
+        raw["event_kind"].astype(np.int8),
+        {"flag_values": [0, 1, 2, 3], "flag_meanings": " ".join(EVENT_KINDS)},
+    )
+    data["event_state"] = (
+        ("event", "state"),
+        ev_state,
+        {"units": "1", "long_name": "state over b_c (τ-derivatives)"},
+    )
     data["strobe_time"] = (("strobe",), raw["strobe_time"] / wn, {"units": "s"})
     data["strobe_state"] = (("strobe", "state"), raw["strobe_state"], {"units": "1"})
     coords["state"] = ("state", names)
@@ -151,24 +184,26 @@ def to_dataset(system: GearBearingSystem, omega: float, raw: dict):
     rec = raw["recorded_time"]
     counts = dict(zip(EVENT_KINDS, raw["event_counts"]))
     stats = raw["stats"]
-    ds.attrs.update({
-        "omega": omega,
-        "rpm": float(system.rpm(omega)),
-        "mesh_frequency_hz": omega * wn / (2 * math.pi),
-        "natural_frequency_rad_s": wn,
-        "mean_stiffness_N_per_m": kbar,
-        "length_scale_m": bc,
-        "stiffness_model": system.stiffness,
-        "form": system.form,
-        "disengagement_ratio": raw["mode_time"][1] / rec,
-        "back_side_ratio": raw["mode_time"][2] / rec,
-        "drive_side_ratio": raw["mode_time"][0] / rec,
-        **{f"{k}_count": int(v) for k, v in counts.items()},
-        "impacts_per_period": (counts["drive_impact"] + counts["back_impact"]) / (rec / period_tau),
-        **{f"solver_{k}": v for k, v in stats.items()},
-        "final_state": list(raw["final_state"]),
-        "final_mode": MODES[raw["final_mode"]],
-    })
+    ds.attrs.update(
+        {
+            "omega": omega,
+            "rpm": float(system.rpm(omega)),
+            "mesh_frequency_hz": omega * wn / (2 * math.pi),
+            "natural_frequency_rad_s": wn,
+            "mean_stiffness_N_per_m": kbar,
+            "length_scale_m": bc,
+            "stiffness_model": system.stiffness,
+            "form": system.form,
+            "disengagement_ratio": raw["mode_time"][1] / rec,
+            "back_side_ratio": raw["mode_time"][2] / rec,
+            "drive_side_ratio": raw["mode_time"][0] / rec,
+            **{f"{k}_count": int(v) for k, v in counts.items()},
+            "impacts_per_period": (counts["drive_impact"] + counts["back_impact"]) / (rec / period_tau),
+            **{f"solver_{k}": v for k, v in stats.items()},
+            "final_state": list(raw["final_state"]),
+            "final_mode": MODES[raw["final_mode"]],
+        }
+    )
     if raw["energy"] is not None:
         for k, v in raw["energy"].items():
             ds.attrs[f"work_{k}"] = v

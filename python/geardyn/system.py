@@ -83,11 +83,14 @@ class GearBearingSystem(BaseModel):
     length_scale: float | None = Field(None, gt=0, le=1e-2, description="b_c [m] (default b)")
     form: Form = "3dof"
     rectangular_levels: tuple[float, float] | None = Field(
-        None, description="rectangular model: (double, single) contact stiffness [N/m]; default the "
-        "DTVMS means over the two zones")
+        None,
+        description="rectangular model: (double, single) contact stiffness [N/m]; default the "
+        "DTVMS means over the two zones",
+    )
     constant_stiffness: float | None = Field(None, gt=0, description="constant model [N/m]; default k̄")
     fourier_coefficients: FourierCoefficients | None = Field(
-        None, description="fttvms given directly (e.g. the paper's Table 2) instead of fitted")
+        None, description="fttvms given directly (e.g. the paper's Table 2) instead of fitted"
+    )
 
     @model_validator(mode="before")
     @classmethod
@@ -137,8 +140,12 @@ class GearBearingSystem(BaseModel):
         """The Fourier series used by the fttvms models: given, exact (w = z1) or free-frequency."""
         if self.fourier_coefficients is not None:
             return self.fourier_coefficients
-        return fourier_fit(self.dtvms, self.fourier_order, free_frequency=self.stiffness == "fttvms_free",
-                           window_periods=self.fourier_window_periods)
+        return fourier_fit(
+            self.dtvms,
+            self.fourier_order,
+            free_frequency=self.stiffness == "fttvms_free",
+            window_periods=self.fourier_window_periods,
+        )
 
     @property
     def inertias(self) -> tuple[float, float]:
@@ -183,18 +190,29 @@ class GearBearingSystem(BaseModel):
 
     def dimensionless(self) -> dict[str, Any]:
         """The parameters the core integrates (crates/geardyn-core/src/model/mod.rs, Params)."""
-        me, wn, kbar, bc = self.equivalent_mass, self.natural_frequency, self.mean_stiffness, self.scale_length
+        me, wn, kbar, bc = (
+            self.equivalent_mass,
+            self.natural_frequency,
+            self.mean_stiffness,
+            self.scale_length,
+        )
         m = (self.mass_pinion, self.mass_gear)
         i1, i2 = self.inertias
         rb1, rb2 = self.pair.tooth("pinion").base_radius, self.pair.tooth("gear").base_radius
         return {
             "mass_ratio": [me / m[0], me / m[1]],
-            "bearing_stiffness": [self.bearing_stiffness_pinion / (m[0] * wn**2),
-                                  self.bearing_stiffness_gear / (m[1] * wn**2)],
-            "bearing_damping": [self.bearing_damping_pinion / (m[0] * wn),
-                                self.bearing_damping_gear / (m[1] * wn)],
-            "preload": [self.bearing_preload_pinion / (m[0] * wn**2 * bc),
-                        self.bearing_preload_gear / (m[1] * wn**2 * bc)],
+            "bearing_stiffness": [
+                self.bearing_stiffness_pinion / (m[0] * wn**2),
+                self.bearing_stiffness_gear / (m[1] * wn**2),
+            ],
+            "bearing_damping": [
+                self.bearing_damping_pinion / (m[0] * wn),
+                self.bearing_damping_gear / (m[1] * wn),
+            ],
+            "preload": [
+                self.bearing_preload_pinion / (m[0] * wn**2 * bc),
+                self.bearing_preload_gear / (m[1] * wn**2 * bc),
+            ],
             "mesh_damping": 2.0 * self.mesh_damping_ratio,
             "load": self.static_load / (kbar * bc),
             "half_backlash": self.half_backlash / bc,
@@ -207,23 +225,33 @@ class GearBearingSystem(BaseModel):
     def mesh_spec(self) -> dict[str, Any]:
         """The stiffness hand-over to the core: provider + pair pieces (load shares, friction)."""
         k, pair = self.dtvms, self.pair
-        pieces = {"pieces": [(p.lo, p.hi, p.friction_sign, p.coeffs.tolist()) for p in k.pieces],
-                  "contact_ratio": pair.contact_ratio}
+        pieces = {
+            "pieces": [(p.lo, p.hi, p.friction_sign, p.coeffs.tolist()) for p in k.pieces],
+            "contact_ratio": pair.contact_ratio,
+        }
         spec: dict[str, Any] = {"pairs": pieces}
         if self.stiffness == "dtvms":
             spec.update(kind="piecewise", scale=1.0 / k.mean)
         elif self.stiffness in ("fttvms", "fttvms_free"):
             f = self.fourier
-            spec.update(kind="fourier", a0=f.a0 / k.mean, a=(np.asarray(f.a) / k.mean).tolist(),
-                        b=(np.asarray(f.b) / k.mean).tolist(), w_over_z1=f.w / pair.pinion.z)
+            spec.update(
+                kind="fourier",
+                a0=f.a0 / k.mean,
+                a=(np.asarray(f.a) / k.mean).tolist(),
+                b=(np.asarray(f.b) / k.mean).tolist(),
+                w_over_z1=f.w / pair.pinion.z,
+            )
         elif self.stiffness == "rectangular":
             spec.update(kind="rectangular", **self._rectangular_levels())
         else:
             value = self.constant_stiffness or k.mean
             spec.update(kind="constant", value=value / k.mean)
         if self.mu > 0:
-            spec["friction"] = {"rho_start": pair.contact_start, "base_pitch": pair.base_pitch,
-                                "loa_length": pair.line_of_action_length}
+            spec["friction"] = {
+                "rho_start": pair.contact_start,
+                "base_pitch": pair.base_pitch,
+                "loa_length": pair.line_of_action_length,
+            }
         return spec
 
     def _rectangular_levels(self) -> dict[str, float]:

@@ -60,8 +60,13 @@ class FourierFit:
         """Rows like the paper's Table 2: i, a_i, b_i (b_0 empty), amplitude; w in row 0."""
         rows = [{"i": 0, "a_i": self.a0, "b_i": None, "amplitude": abs(self.a0), "w": self.w}]
         rows += [
-            {"i": i + 1, "a_i": float(self.a[i]), "b_i": float(self.b[i]),
-             "amplitude": float(self.amplitudes[i]), "w": None}
+            {
+                "i": i + 1,
+                "a_i": float(self.a[i]),
+                "b_i": float(self.b[i]),
+                "amplitude": float(self.amplitudes[i]),
+                "w": None,
+            }
             for i in range(self.order)
         ]
         return rows
@@ -132,8 +137,17 @@ def fourier_fit(
         scale = k.mean
 
         def residual(p):
-            fit = FourierFit(p[0] * scale, p[1:order + 1] * scale, p[order + 1:2 * order + 1] * scale,
-                             p[-1], z1, True, 0.0, 0.0, window_periods)
+            fit = FourierFit(
+                p[0] * scale,
+                p[1 : order + 1] * scale,
+                p[order + 1 : 2 * order + 1] * scale,
+                p[-1],
+                z1,
+                True,
+                0.0,
+                0.0,
+                window_periods,
+            )
             return (fit(theta) - data) / scale
 
         p0 = np.concatenate([[a0], a, b]) / scale
@@ -141,9 +155,15 @@ def fourier_fit(
         if not sol.success:
             raise RuntimeError(f"free-frequency Fourier fit did not converge: {sol.message}")
         p = sol.x
-        a0, a, b, w = p[0] * scale, p[1:order + 1] * scale, p[order + 1:2 * order + 1] * scale, float(p[-1])
+        a0, a, b, w = (
+            p[0] * scale,
+            p[1 : order + 1] * scale,
+            p[order + 1 : 2 * order + 1] * scale,
+            float(p[-1]),
+        )
         extra = {"nfev": int(sol.nfev), "optimizer": "scipy least_squares (Levenberg–Marquardt)"}
-    fit = FourierFit(float(a0), np.asarray(a), np.asarray(b), w, z1, free_frequency, 0.0, 0.0,
-                     window_periods, extra)
+    fit = FourierFit(
+        float(a0), np.asarray(a), np.asarray(b), w, z1, free_frequency, 0.0, 0.0, window_periods, extra
+    )
     rms, peak = _misfit(k, fit, theta)
     return FourierFit(fit.a0, fit.a, fit.b, fit.w, z1, free_frequency, rms, peak, window_periods, extra)

@@ -262,8 +262,11 @@ class MeshStiffness:
         }
         for part in TOOTH_PARTS:
             stacked = np.stack([comps[(g, part)] for g in GEARS])
-            data[f"k_{part}"] = (("gear", "pair", "theta"), stacked,
-                                 {"units": "N/m", "long_name": f"{part} stiffness of one tooth"})
+            data[f"k_{part}"] = (
+                ("gear", "pair", "theta"),
+                stacked,
+                {"units": "N/m", "long_name": f"{part} stiffness of one tooth"},
+            )
         ds = xr.Dataset(
             data,
             coords={
