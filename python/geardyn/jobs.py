@@ -18,6 +18,7 @@ from geardyn import plots
 from geardyn.geometry import GearPair
 from geardyn.io import write_netcdf
 from geardyn.stiffness import fourier_fit, mesh_stiffness
+from geardyn.system import GearBearingSystem
 
 FIG4_MU = (0.0, 0.05, 0.1, 0.15)
 
@@ -150,4 +151,87 @@ def tvms(
         "fourier_free": free.summary(),
         "files": sorted(p.name for p in out.iterdir()),
         "wall_time_s": time.perf_counter() - t0,
+    }
+
+
+def system_of(config: dict, stiffness: str | None = None) -> GearBearingSystem:
+    """The GearBearingSystem of a resolved config, optionally with another stiffness model."""
+    extra = {"stiffness": stiffness} if stiffness else {}
+    return GearBearingSystem.from_config(config, **extra)
+
+
+def distinct_points(values: np.ndarray, rel_tol: float = 1e-5) -> int:
+    """Number of distinct values up to rel_tol of their spread (a quick period estimate)."""
+    v = np.sort(np.asarray(values, dtype=float))
+    if v.size == 0:
+        return 0
+    scale = max(np.ptp(v), np.abs(v).max(), 1e-300)
+    return int(1 + np.count_nonzero(np.diff(v) > rel_tol * scale))
+
+
+def response_summary(ds) -> dict:
+    a = ds.attrs
+    return {
+        "omega": a["omega"],
+        "rpm": a["rpm"],
+        "stiffness_model": a["stiffness_model"],
+        "disengagement_ratio": a["disengagement_ratio"],
+        "back_side_ratio": a["back_side_ratio"],
+        "impacts_per_period": a["impacts_per_period"],
+        "contact_loss_count": a["contact_loss_count"],
+        "distinct_strobe_points": distinct_points(ds.strobe_delta.values),
+        "max_delta_m": float(ds.delta.max()) if ds.sizes["time"] else None,
+        "min_delta_m": float(ds.delta.min()) if ds.sizes["time"] else None,
+        "max_mesh_force_N": float(ds.mesh_force.max()) if ds.sizes["time"] else None,
+        "solver_steps": a["solver_steps"],
+        "solver_rejected": a["solver_rejected"],
+        "solver_rhs_evals": a["solver_rhs_evals"],
+        "wall_time_s": a["wall_time_s"],
+    }
+
+
+def response(config: dict, out: Path, omega: float, stiffness: str | None = None, transient: int = 500,
+             periods: int = 100, samples_per_period: int = 128, method: str = "dopri5",
+             rtol: float = 1e-8) -> dict:
+    """Response job: time history, phase portrait with Poincaré points, spectrum, mesh force."""
+    from geardyn.simulate import simulate
+
+    out = Path(out)
+    system = system_of(config, stiffness)
+    ds = simulate(system, omega=omega, transient=transient, periods=periods,
+                  samples_per_period=samples_per_period, method=method, rtol=rtol, atol=rtol * 1e-2)
+    write_netcdf(ds, out / "response.nc")
+    figures = {
+        "time_history.png": plots.plot_time_history(ds, cycles=min(periods, 10)),
+        "phase_portrait.png": plots.plot_phase_portrait(ds),
+        "poincare_contact_loss.png": plots.plot_phase_portrait(ds, section="contact_loss"),
+        "spectrum.png": plots.plot_spectrum(ds),
+        "mesh_force.png": plots.plot_mesh_force(ds, cycles=min(periods, 10)),
+    }
+    for name, fig in figures.items():
+        plots.save(fig, out / name)
+    return {**response_summary(ds), "files": sorted(p.name for p in out.iterdir())}
+
+
+def disengagement(config: dict, omega: float, periods: int = 100_000, transient: int = 500,
+                  stiffness: str | None = None, rtol: float = 1e-8) -> dict:
+    """Disengagement and back-side ratios over `periods` steady mesh periods (Fig. 11)."""
+    from geardyn.simulate import simulate
+
+    system = system_of(config, stiffness)
+    ds = simulate(system, omega=omega, transient=transient, periods=periods, samples_per_period=0,
+                  rtol=rtol, atol=rtol * 1e-2, record_events=False)
+    a = ds.attrs
+    return {
+        "omega": a["omega"],
+        "rpm": a["rpm"],
+        "periods": periods,
+        "stiffness_model": a["stiffness_model"],
+        "disengagement_ratio": a["disengagement_ratio"],
+        "back_side_ratio": a["back_side_ratio"],
+        "drive_side_ratio": a["drive_side_ratio"],
+        "impacts_per_period": a["impacts_per_period"],
+        "contact_loss_count": a["contact_loss_count"],
+        "solver_steps": a["solver_steps"],
+        "wall_time_s": a["wall_time_s"],
     }

@@ -131,3 +131,113 @@ def plot_components(k):
     ax.set_title(f"Stiffness components of one pair (μ = {k.mu:g}); solid: pinion, dashed: gear")
     legend_below(ax, ncols=3, fontsize=7.5)
     return fig
+
+
+# -- dynamic response ---------------------------------------------------------------------------
+MICRO = 1e6  # m → µm
+
+
+def _last_cycles(ds, cycles: float | None):
+    if cycles is None:
+        return ds
+    c = ds.mesh_cycles.values
+    return ds.isel(time=c >= c[-1] - cycles)
+
+
+def _shade_separation(ax, x, state) -> None:
+    """Red bands where the teeth are separated (as the paper's Fig. 9), grey where back-side."""
+    for flag, color, label in ((1, "tab:red", "separated"), (2, "0.6", "back-side contact")):
+        on = state == flag
+        if not on.any():
+            continue
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(int), [0]])))
+        for i, (a, b) in enumerate(zip(edges[::2], edges[1::2])):
+            ax.axvspan(x[a], x[min(b, len(x) - 1)], color=color, alpha=0.18, lw=0,
+                       label=label if i == 0 else None)
+
+
+def plot_time_history(ds, cycles: float | None = 10):
+    """δ over the last `cycles` mesh periods, separation shaded, ±b marked."""
+    d = _last_cycles(ds, cycles)
+    fig, ax = figure(6.4, 3.2)
+    x = d.mesh_cycles.values
+    _shade_separation(ax, x, d.contact_state.values)
+    ax.plot(x, d.delta.values * MICRO, color="k", lw=1.0, label="δ")
+    b = ds.attrs["half_backlash_m"] * MICRO
+    for s in (1, -1):
+        ax.axhline(s * b, color="tab:blue", ls="--", lw=0.8, label="±b" if s == 1 else None)
+    ax.set_xlabel("time (mesh periods)")
+    ax.set_ylabel("dynamic transmission error δ (µm)")
+    ax.set_title(f"Time history, Ω = {ds.attrs['omega']:.4f}")
+    legend_below(ax, ncols=4)
+    return fig
+
+
+def plot_phase_portrait(ds, section: str = "strobe", ax=None, label: str | None = None, color="k"):
+    """Phase portrait δ–δ̇ with Poincaré points: stroboscopic (δ, δ̇ once per mesh period) or
+    at contact loss (δ = b there, so plotted at δ = b with their δ̇)."""
+    own = ax is None
+    if own:
+        fig, ax = figure(4.6, 4.0)
+    ax.plot(ds.delta.values * MICRO, ds.delta_dot.values, color=color, lw=0.5, alpha=0.7,
+            label=label or "trajectory")
+    if section == "strobe":
+        ax.plot(ds.strobe_delta.values * MICRO, ds.strobe_delta_dot.values, "o", ms=3.5, color="tab:red",
+                mec="k", mew=0.4, label="Poincaré (stroboscopic)", zorder=3)
+    else:
+        loss = ds.event_kind.values == 0
+        ax.plot(ds.event_delta.values[loss] * MICRO, ds.event_delta_dot.values[loss], "o", ms=3.5,
+                color="tab:red", mec="k", mew=0.4, label="Poincaré (contact loss)", zorder=3)
+    ax.set_xlabel("δ (µm)")
+    ax.set_ylabel("δ̇ (m/s)")
+    if own:
+        ax.set_title(f"Phase portrait, Ω = {ds.attrs['omega']:.4f}")
+        legend_below(ax, ncols=2)
+        return fig
+    return ax
+
+
+def spectrum(ds, variable: str = "delta"):
+    """One-sided amplitude spectrum of a sampled variable; frequency in orders of the mesh
+    frequency. Uses a Hann window over a whole number of recorded mesh periods."""
+    y = ds[variable].values
+    y = y - y.mean()
+    n = y.size
+    cycles = ds.mesh_cycles.values
+    span = cycles[-1] - cycles[0] + (cycles[1] - cycles[0])
+    w = np.hanning(n)
+    amp = 2 * np.abs(np.fft.rfft(y * w)) / w.sum()
+    orders = np.fft.rfftfreq(n, d=span / n)
+    return orders, amp
+
+
+def plot_spectrum(ds, variable: str = "delta", max_order: float = 3.0, ax=None, label=None):
+    own = ax is None
+    if own:
+        fig, ax = figure(6.4, 3.2)
+    f, a = spectrum(ds, variable)
+    sel = f <= max_order
+    scale, unit = (MICRO, "µm") if variable == "delta" else (1.0, ds[variable].attrs.get("units", ""))
+    ax.plot(f[sel], a[sel] * scale, lw=1.0, label=label)
+    ax.set_xlabel("frequency (orders of the mesh frequency)")
+    ax.set_ylabel(f"amplitude of {variable} ({unit})")
+    ax.set_yscale("log")
+    if own:
+        ax.set_title(f"Spectrum, Ω = {ds.attrs['omega']:.4f}")
+        return fig
+    return ax
+
+
+def plot_mesh_force(ds, cycles: float | None = 10, others: dict | None = None):
+    """Dynamic mesh force F(t) (the paper's Fig. 8); `others` overlays more datasets."""
+    fig, ax = figure(6.4, 3.2)
+    series = {ds.attrs.get("stiffness_model", "").upper() or "F": ds, **(others or {})}
+    for (label, d), ls in zip(series.items(), ["-", "--", "-.", ":"]):
+        d = _last_cycles(d, cycles)
+        ax.plot(d.mesh_cycles.values, d.mesh_force.values, ls=ls, lw=1.0, label=label)
+    ax.axhline(0, color="0.5", lw=0.6)
+    ax.set_xlabel("time (mesh periods)")
+    ax.set_ylabel("dynamic mesh force F (N)")
+    ax.set_title(f"Dynamic mesh force, Ω = {ds.attrs['omega']:.4f}")
+    legend_below(ax, ncols=len(series))
+    return fig

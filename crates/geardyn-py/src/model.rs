@@ -253,9 +253,11 @@ pub fn output_dict<'py>(py: Python<'py>, out: Output, wall: f64) -> PyResult<Bou
     d.set_item("sample_obs", array2(py, out.sample_obs, N_OBS)?)?;
     d.set_item("strobe_time", PyArray1::from_vec(py, out.strobe_time))?;
     d.set_item("strobe_state", array2(py, out.strobe_state, n)?)?;
+    d.set_item("strobe_obs", array2(py, out.strobe_obs, N_OBS)?)?;
     d.set_item("event_time", PyArray1::from_vec(py, out.event_time))?;
     d.set_item("event_kind", PyArray1::from_vec(py, out.event_kind))?;
     d.set_item("event_state", array2(py, out.event_state, n)?)?;
+    d.set_item("event_obs", array2(py, out.event_obs, N_OBS)?)?;
     d.set_item("mode_time", out.mode_time.to_vec())?;
     d.set_item("recorded_time", out.recorded_time)?;
     d.set_item("event_counts", out.event_counts.to_vec())?;

@@ -171,9 +171,11 @@ pub struct Output {
     pub sample_obs: Vec<f64>,
     pub strobe_time: Vec<f64>,
     pub strobe_state: Vec<f64>,
+    pub strobe_obs: Vec<f64>,
     pub event_time: Vec<f64>,
     pub event_kind: Vec<u8>,
     pub event_state: Vec<f64>,
+    pub event_obs: Vec<f64>,
     /// Time spent in each mode (Drive, Separated, Back) over the recorded span.
     pub mode_time: [f64; 3],
     pub recorded_time: f64,
@@ -330,8 +332,10 @@ where
                     self.st.reset(&*self.model, tau0, &y);
                 }
                 if self.recording && u0 == self.opts.strobe_phase {
+                    let obs = self.observe(tau0, &y);
                     self.out.strobe_time.push(self.abs_time(tau0));
                     self.out.strobe_state.extend_from_slice(&y);
+                    self.out.strobe_obs.extend_from_slice(&obs);
                 }
                 let target = if k + 2 == self.phases.len() { period } else { u1 * period };
                 while self.st.t() < target {
@@ -404,7 +408,7 @@ where
         let tol = time_tol(t1);
         let upper = |t: f64| self.delta_at(t) - b;
         let lower = |t: f64| self.delta_at(t) + b;
-        match self.model.mode {
+        let found = match self.model.mode {
             Mode::Drive => first_crossing(upper, t0, t1, true, SAMPLES, tol).map(|t| (t, Mode::Separated)),
             Mode::Back => first_crossing(lower, t0, t1, false, SAMPLES, tol).map(|t| (t, Mode::Separated)),
             Mode::Separated => {
@@ -417,7 +421,20 @@ where
                     (None, None) => None,
                 }
             }
+        };
+        if found.is_some() || inside(d1) {
+            return found;
         }
+        // Safety net: the step ends outside the mode's region, yet no sample was strictly
+        // inside first. The step started on the surface and left it at once (grazing: e.g.
+        // a contact loss with δ' ≈ 0 whose free flight pushes straight back into contact).
+        // Switch at the step start; the mode must never disagree with the state.
+        let to = match self.model.mode {
+            Mode::Drive | Mode::Back => Mode::Separated,
+            Mode::Separated if d1 > b => Mode::Drive,
+            Mode::Separated => Mode::Back,
+        };
+        Some((t0, to))
     }
 
     /// Blind RK4: the RHS chose the mode itself; a mode change between step ends is an
@@ -492,19 +509,25 @@ where
         }
     }
 
-    fn record_sample(&mut self, tau: f64, y: &[f64; N]) {
-        if !self.recording || self.opts.samples_per_period == 0 {
-            return;
-        }
+    /// Observables at local time τ in the current mode.
+    fn observe(&self, tau: f64, y: &[f64; N]) -> [f64; N_OBS] {
         let c = self.contact(tau, y);
         let mode = if self.model.blind {
             Mode::from_delta(c.delta, self.model.params.half_backlash)
         } else {
             self.model.mode
         };
+        Observables::of(&c, self.model.params.mu, mode)
+    }
+
+    fn record_sample(&mut self, tau: f64, y: &[f64; N]) {
+        if !self.recording || self.opts.samples_per_period == 0 {
+            return;
+        }
+        let obs = self.observe(tau, y);
         self.out.sample_time.push(self.abs_time(tau));
         self.out.sample_state.extend_from_slice(y);
-        self.out.sample_obs.extend_from_slice(&Observables::of(&c, self.model.params.mu, mode));
+        self.out.sample_obs.extend_from_slice(&obs);
         self.next_sample += 1;
     }
 
@@ -552,9 +575,12 @@ where
     fn log_event(&mut self, tau: f64, kind: EventKind, y: &[f64; N]) {
         self.out.event_counts[kind as usize] += 1;
         if self.opts.record_events {
+            // δ, δ' do not depend on the mode; the force is the one before the switch
+            let obs = self.observe(tau, y);
             self.out.event_time.push(self.abs_time(tau));
             self.out.event_kind.push(kind as u8);
             self.out.event_state.extend_from_slice(y);
+            self.out.event_obs.extend_from_slice(&obs);
         }
     }
 }

@@ -273,3 +273,21 @@ fn bench_bearing3_throughput() {
         w / 20000.0 * 1e6
     );
 }
+
+/// Starting at rest exactly on the contact surface (δ = b) the state is classified as
+/// separated, but the load pushes it into contact at once: the mode must switch at t0
+/// (grazing), not stay separated with δ running away. Exact solution in contact:
+/// δ − b = W (1 − cos τ), so b ≤ δ ≤ b + 2W forever.
+#[test]
+fn grazing_start_on_the_surface_enters_contact() {
+    let w = 0.3;
+    let p = params(w, 0.0, 0.0);
+    let mesh = constant_mesh(1.0);
+    let sys = System::new(p.clone(), mesh.clone()).unwrap();
+    let mut m = GearModel::<Torsional>::new(&sys, 0.9).unwrap();
+    let opts = Options { periods: 50, samples_per_period: 64, method: tight(), ..Options::default() };
+    let out = simulate(&mut m, &[1.0, 0.0], &opts).unwrap();
+    let max = out.sample_obs.chunks(super::simulate::N_OBS).map(|o| o[0]).fold(f64::MIN, f64::max);
+    assert!(max <= 1.0 + 2.0 * w + 1e-9, "δ ran away: max {max}");
+    assert!(max > 1.0 + 2.0 * w - 1e-3);
+}
