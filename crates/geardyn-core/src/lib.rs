@@ -8,6 +8,7 @@
 //!
 //! Pure Rust, no Python: usable and tested on its own (`cargo test`).
 
+pub mod analysis;
 pub mod error;
 pub mod mesh;
 pub mod model;

@@ -75,5 +75,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("IntegrationError", m.py().get_type::<IntegrationError>())?;
     m.add_class::<PyPairStiffness>()?;
     m.add_class::<model::PyModel>()?;
+    m.add_function(wrap_pyfunction!(model::sweep_points, m)?)?;
+    m.add_function(wrap_pyfunction!(model::classify_section, m)?)?;
     Ok(())
 }

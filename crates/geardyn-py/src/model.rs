@@ -2,6 +2,8 @@
 
 use crate::convert::{f64_of, item, opt_dict, pair_of, str_of, vec_of};
 use crate::to_py;
+use geardyn_core::analysis::classify::ClassifyOptions;
+use geardyn_core::analysis::sweep::{sweep, Section, SweepOptions, SweepValue, SECTION_LEAD};
 use geardyn_core::mesh::{
     Chebyshev, ConstantStiffness, FourierStiffness, FrictionGeometry, Mesh, PairPiece, PairStiffness,
     PiecewiseStiffness, RectangularStiffness, Stiffness,
@@ -151,6 +153,7 @@ fn options_from(d: &Bound<'_, PyDict>) -> PyResult<Options> {
         energy: get_bool("energy")?,
         max_steps: get_u64("max_steps", Options::default().max_steps)?,
         max_step_fraction: Options::default().max_step_fraction,
+        start_period: get_u64("start_period", 0)?,
     };
     opts.validate().map_err(to_py)?;
     Ok(opts)
@@ -180,6 +183,158 @@ where
 pub struct PyModel {
     system: System,
     form: String,
+}
+
+fn sweep_form<const N: usize, F: Form<N>>(
+    points: &[(&System, f64)],
+    y0: &[f64],
+    opts: &SweepOptions,
+) -> geardyn_core::Result<Vec<SweepValue>>
+where
+    for<'a> GearModel<'a, F>: geardyn_core::ode::OdeSystem<N>,
+{
+    let y0: [f64; N] = y0.try_into().map_err(|_| {
+        Error::invalid(
+            "initial_state",
+            format!("needs {N} values for the {} form, got {}", F::NAME, y0.len()),
+        )
+    })?;
+    sweep::<N, F>(points, &y0, opts)
+}
+
+fn sweep_options_from(d: &Bound<'_, PyDict>) -> PyResult<SweepOptions> {
+    let sim = options_from(d)?;
+    let get = |k: &str| -> PyResult<Option<Bound<'_, PyAny>>> { d.get_item(k) };
+    let usize_of = |k: &str, default: usize| -> PyResult<usize> {
+        match get(k)? {
+            None => Ok(default),
+            Some(v) => {
+                v.extract::<usize>().map_err(|_| to_py(Error::invalid(k, "must be a non-negative integer")))
+            }
+        }
+    };
+    let section = match d.get_item("section")?.map(|v| v.extract::<String>()).transpose()?.as_deref() {
+        None | Some("stroboscopic") => Section::Stroboscopic,
+        Some("contact_loss") => Section::ContactLoss,
+        Some(other) => {
+            return Err(to_py(Error::invalid(
+                "section",
+                format!("must be stroboscopic or contact_loss, got {other:?}"),
+            )))
+        }
+    };
+    let mut classify = ClassifyOptions::default();
+    if let Some(v) = get("period_tol")? {
+        classify.tol = v.extract()?;
+    }
+    if let Some(v) = get("lyapunov_threshold")? {
+        classify.lyapunov_threshold = v.extract()?;
+    }
+    classify.max_period = usize_of("max_period", classify.max_period as usize)? as u32;
+    let opts = SweepOptions {
+        sim,
+        section,
+        continuation: d.get_item("continuation")?.map(|v| v.is_truthy()).transpose()?.unwrap_or(true),
+        chain_length: usize_of("chain_length", 64)?,
+        warmup: usize_of("warmup", 8)?,
+        lyapunov_periods: usize_of("lyapunov_periods", 0)? as u64,
+        classify,
+        max_section_points: usize_of("max_section_points", 1000)?,
+        threads: usize_of("threads", 1)?,
+        chains: d.get_item("chains")?.map(|v| v.extract::<(usize, usize)>()).transpose()?,
+    };
+    opts.validate().map_err(to_py)?;
+    Ok(opts)
+}
+
+fn sweep_dict<'py>(
+    py: Python<'py>,
+    values: Vec<SweepValue>,
+    n_state: usize,
+    wall: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let n = values.len();
+    let width = SECTION_LEAD + n_state;
+    let rows = values.iter().map(|v| v.section.len() / width).max().unwrap_or(0);
+    let mut section = vec![f64::NAN; n * rows * width];
+    let mut count = Vec::with_capacity(n);
+    for (i, v) in values.iter().enumerate() {
+        section[i * rows * width..i * rows * width + v.section.len()].copy_from_slice(&v.section);
+        count.push((v.section.len() / width) as u64);
+    }
+    let col = |f: &dyn Fn(&SweepValue) -> f64| -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, values.iter().map(f).collect())
+    };
+    let d = PyDict::new(py);
+    d.set_item("section", PyArray1::from_vec(py, section).reshape([n, rows, width])?)?;
+    d.set_item("section_count", PyArray1::from_vec(py, count))?;
+    d.set_item("disengagement_ratio", col(&|v| v.disengagement_ratio))?;
+    d.set_item("back_side_ratio", col(&|v| v.back_side_ratio))?;
+    d.set_item("impacts_per_period", col(&|v| v.impacts_per_period))?;
+    d.set_item("line_fraction", col(&|v| v.line_fraction))?;
+    d.set_item("lyapunov", col(&|v| v.lyapunov))?;
+    d.set_item("motion_code", PyArray1::from_vec(py, values.iter().map(|v| v.motion.code()).collect()))?;
+    let counts: Vec<u64> = values.iter().flat_map(|v| v.event_counts).collect();
+    d.set_item("event_counts", PyArray1::from_vec(py, counts).reshape([n, 4])?)?;
+    d.set_item("steps", PyArray1::from_vec(py, values.iter().map(|v| v.stats.steps).collect()))?;
+    d.set_item("rejected", PyArray1::from_vec(py, values.iter().map(|v| v.stats.rejected).collect()))?;
+    d.set_item("rhs_evals", PyArray1::from_vec(py, values.iter().map(|v| v.stats.rhs_evals).collect()))?;
+    let finals: Vec<f64> = values.iter().flat_map(|v| v.final_state.iter().copied()).collect();
+    d.set_item("final_state", PyArray1::from_vec(py, finals).reshape([n, n_state])?)?;
+    d.set_item("error", values.iter().map(|v| v.error.clone()).collect::<Vec<_>>())?;
+    d.set_item("wall_time_s", wall)?;
+    Ok(d)
+}
+
+/// Sweep over (model, Ω) points: models[i] at omegas[i], in parallel chains (see the core docs).
+#[pyfunction]
+pub fn sweep_points<'py>(
+    py: Python<'py>,
+    models: Vec<Py<PyModel>>,
+    omegas: Vec<f64>,
+    initial_state: Vec<f64>,
+    options: &Bound<'py, PyDict>,
+) -> PyResult<Bound<'py, PyDict>> {
+    if models.len() != omegas.len() || models.is_empty() {
+        return Err(to_py(Error::invalid(
+            "omegas",
+            format!("need one Ω per model and at least one point, got {} and {}", models.len(), omegas.len()),
+        )));
+    }
+    let form = models[0].get().form.clone();
+    if models.iter().any(|m| m.get().form != form) {
+        return Err(to_py(Error::invalid("models", "all points of a sweep must use the same form")));
+    }
+    let opts = sweep_options_from(options)?;
+    let n_state = models[0].get().state_len();
+    let t0 = std::time::Instant::now();
+    let values = py
+        .detach(|| {
+            let points: Vec<(&System, f64)> =
+                models.iter().map(|m| &m.get().system).zip(omegas.iter().copied()).collect();
+            match form.as_str() {
+                "torsional" => sweep_form::<2, Torsional>(&points, &initial_state, &opts),
+                "bearing3" => sweep_form::<6, Bearing3>(&points, &initial_state, &opts),
+                _ => sweep_form::<8, Bearing4>(&points, &initial_state, &opts),
+            }
+        })
+        .map_err(to_py)?;
+    sweep_dict(py, values, n_state, t0.elapsed().as_secs_f64())
+}
+
+/// Classify a section sequence (rows × columns), optionally with a Lyapunov exponent.
+#[pyfunction]
+#[pyo3(signature = (points, columns, lyapunov=None, tol=1e-5, max_period=64))]
+pub fn classify_section(
+    points: Vec<f64>,
+    columns: usize,
+    lyapunov: Option<f64>,
+    tol: f64,
+    max_period: u32,
+) -> (i32, f64) {
+    let opts = ClassifyOptions { tol, max_period, ..ClassifyOptions::default() };
+    let (m, lf) = geardyn_core::analysis::classify::classify(&points, columns, lyapunov, &opts);
+    (m.code(), lf)
 }
 
 impl PyModel {

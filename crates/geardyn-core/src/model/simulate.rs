@@ -60,7 +60,7 @@ pub enum Method {
 }
 
 /// What to integrate and record.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Options {
     /// Mesh periods integrated and discarded first.
     pub transient: u64,
@@ -79,6 +79,9 @@ pub struct Options {
     pub max_steps: u64,
     /// Largest step as a fraction of the mesh period (keeps event scanning reliable).
     pub max_step_fraction: f64,
+    /// Index of the first mesh period (continuing a run: only a Fourier κ with w ≠ z1 and
+    /// the absolute times depend on it).
+    pub start_period: u64,
 }
 
 impl Default for Options {
@@ -93,6 +96,7 @@ impl Default for Options {
             energy: false,
             max_steps: 2_000_000_000,
             max_step_fraction: 0.25,
+            start_period: 0,
         }
     }
 }
@@ -314,7 +318,7 @@ where
         let total = self.opts.transient + self.opts.periods;
         let mut y = *y0;
         for n in 0..total {
-            self.model.period_index = n;
+            self.model.period_index = self.opts.start_period + n;
             if n == self.opts.transient {
                 self.recording = true;
                 self.energy_start = F::energy(self.model.params, &y);

@@ -1,0 +1,224 @@
+//! Parameter sweeps (bifurcation diagrams) in parallel over independent chains.
+//!
+//! The points (system, Ω) are cut into chains of `chain_length` consecutive points, in the
+//! order given (a down sweep passes them reversed). Chains run in parallel (rayon, a pool of
+//! `threads`); within a chain, with continuation, each point starts from the previous point's
+//! final state, and the chain is first warmed up on the `warmup` points before its start so
+//! that its first point is reached by continuation too. The chain layout depends only on the
+//! inputs, never on the thread count: results are bit-identical with any number of threads.
+
+use super::classify::{classify, ClassifyOptions, Motion};
+use super::lyapunov::largest_two_trajectory;
+use crate::error::{Error, Result};
+use crate::model::simulate::{simulate, EventKind, Options, N_OBS};
+use crate::model::{Form, GearModel, System};
+use crate::ode::{OdeSystem, Stats};
+use rayon::prelude::*;
+
+/// Which Poincaré section a sweep keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Section {
+    /// Once per mesh period at the strobe phase.
+    Stroboscopic,
+    /// At every loss of drive-side contact (the paper's Eq. 24).
+    ContactLoss,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepOptions {
+    /// transient, periods (recorded), strobe phase, method, budgets.
+    pub sim: Options,
+    pub section: Section,
+    pub continuation: bool,
+    pub chain_length: usize,
+    pub warmup: usize,
+    /// Periods of the two-trajectory Lyapunov estimate for aperiodic points (0: none).
+    pub lyapunov_periods: u64,
+    pub classify: ClassifyOptions,
+    /// Cap on contact-loss section points per value.
+    pub max_section_points: usize,
+    pub threads: usize,
+    /// Run only the chains with indices in this range (all: None); lets a caller checkpoint
+    /// between batches of chains without changing the layout.
+    pub chains: Option<(usize, usize)>,
+}
+
+impl SweepOptions {
+    pub fn validate(&self) -> Result<()> {
+        self.sim.validate()?;
+        if self.chain_length == 0 {
+            return Err(Error::invalid("chain_length", "must be ≥ 1"));
+        }
+        if self.threads == 0 || self.threads > 1024 {
+            return Err(Error::invalid("threads", format!("must be in [1, 1024], got {}", self.threads)));
+        }
+        Ok(())
+    }
+}
+
+/// Section columns: δ, δ', then the state.
+pub const SECTION_LEAD: usize = 2;
+
+/// The result at one point of the sweep.
+#[derive(Debug, Clone)]
+pub struct SweepValue {
+    /// Rows of (δ, δ', state…) on the chosen section.
+    pub section: Vec<f64>,
+    pub disengagement_ratio: f64,
+    pub back_side_ratio: f64,
+    pub impacts_per_period: f64,
+    pub event_counts: [u64; 4],
+    pub motion: Motion,
+    pub line_fraction: f64,
+    pub lyapunov: f64,
+    pub stats: Stats,
+    pub final_state: Vec<f64>,
+    pub error: Option<String>,
+}
+
+fn failed<const N: usize>(msg: String) -> SweepValue {
+    SweepValue {
+        section: Vec::new(),
+        disengagement_ratio: f64::NAN,
+        back_side_ratio: f64::NAN,
+        impacts_per_period: f64::NAN,
+        event_counts: [0; 4],
+        motion: Motion::Unresolved,
+        line_fraction: f64::NAN,
+        lyapunov: f64::NAN,
+        stats: Stats::default(),
+        final_state: vec![f64::NAN; N],
+        error: Some(msg),
+    }
+}
+
+/// One point: integrate, cut the section, classify (Lyapunov exponent if aperiodic).
+pub fn sweep_point<const N: usize, F: Form<N>>(
+    system: &System,
+    omega: f64,
+    y0: &[f64; N],
+    opts: &SweepOptions,
+) -> Result<SweepValue>
+where
+    for<'a> GearModel<'a, F>: OdeSystem<N>,
+{
+    let mut model = GearModel::<F>::new(system, omega)?;
+    let sim = Options {
+        samples_per_period: 0,
+        record_events: opts.section == Section::ContactLoss,
+        energy: false,
+        ..opts.sim
+    };
+    let out = simulate(&mut model, y0, &sim)?;
+    let width = SECTION_LEAD + N;
+    let strobe_rows = out.strobe_time.len();
+    let mut strobe = Vec::with_capacity(strobe_rows * width);
+    for r in 0..strobe_rows {
+        strobe.extend_from_slice(&out.strobe_obs[r * N_OBS..r * N_OBS + SECTION_LEAD]);
+        strobe.extend_from_slice(&out.strobe_state[r * N..(r + 1) * N]);
+    }
+    let (mut motion, line_fraction) = classify(&strobe, width, None, &opts.classify);
+    let mut lyapunov = f64::NAN;
+    let final_state: [f64; N] = out.final_state.as_slice().try_into().expect("state length");
+    if !matches!(motion, Motion::Periodic(_) | Motion::Unresolved) && opts.lyapunov_periods > 0 {
+        let start = opts.sim.start_period + opts.sim.transient + opts.sim.periods;
+        lyapunov = largest_two_trajectory::<N, F>(
+            system,
+            omega,
+            &final_state,
+            start,
+            opts.lyapunov_periods,
+            1e-7,
+            &opts.sim,
+        )?;
+        motion = classify(&strobe, width, Some(lyapunov), &opts.classify).0;
+    }
+    let section = match opts.section {
+        Section::Stroboscopic => strobe,
+        Section::ContactLoss => {
+            let mut rows = Vec::new();
+            for (e, &kind) in out.event_kind.iter().enumerate() {
+                if kind == EventKind::ContactLoss as u8 {
+                    if rows.len() / width >= opts.max_section_points {
+                        break;
+                    }
+                    rows.extend_from_slice(&out.event_obs[e * N_OBS..e * N_OBS + SECTION_LEAD]);
+                    rows.extend_from_slice(&out.event_state[e * N..(e + 1) * N]);
+                }
+            }
+            rows
+        }
+    };
+    let periods = opts.sim.periods as f64;
+    let c = out.event_counts;
+    Ok(SweepValue {
+        section,
+        disengagement_ratio: out.disengagement_ratio(),
+        back_side_ratio: out.back_side_ratio(),
+        impacts_per_period: (c[EventKind::DriveImpact as usize] + c[EventKind::BackImpact as usize]) as f64
+            / periods,
+        event_counts: c,
+        motion,
+        line_fraction,
+        lyapunov,
+        stats: out.stats,
+        final_state: out.final_state,
+        error: None,
+    })
+}
+
+/// Sweep the points (system, Ω); returns one value per point, in order.
+pub fn sweep<const N: usize, F: Form<N>>(
+    points: &[(&System, f64)],
+    y0: &[f64; N],
+    opts: &SweepOptions,
+) -> Result<Vec<SweepValue>>
+where
+    for<'a> GearModel<'a, F>: OdeSystem<N>,
+{
+    opts.validate()?;
+    let n = points.len();
+    let all: Vec<(usize, usize)> =
+        (0..n).step_by(opts.chain_length).map(|a| (a, (a + opts.chain_length).min(n))).collect();
+    let chains = match opts.chains {
+        None => &all[..],
+        Some((c0, c1)) if c0 < c1 && c1 <= all.len() => &all[c0..c1],
+        Some((c0, c1)) => {
+            return Err(Error::invalid(
+                "chains",
+                format!("[{c0}, {c1}) is not within the {} chains", all.len()),
+            ))
+        }
+    };
+    let run_chain = |&(a, b): &(usize, usize)| -> Vec<SweepValue> {
+        let mut state = *y0;
+        if opts.continuation && a > 0 {
+            for &(sys, omega) in &points[a.saturating_sub(opts.warmup)..a] {
+                if let Ok(v) =
+                    sweep_point::<N, F>(sys, omega, &state, &SweepOptions { lyapunov_periods: 0, ..*opts })
+                {
+                    state.copy_from_slice(&v.final_state);
+                }
+            }
+        }
+        let mut out = Vec::with_capacity(b - a);
+        for &(sys, omega) in &points[a..b] {
+            let start = if opts.continuation { state } else { *y0 };
+            let v =
+                sweep_point::<N, F>(sys, omega, &start, opts).unwrap_or_else(|e| failed::<N>(e.to_string()));
+            if v.error.is_none() && opts.continuation {
+                state.copy_from_slice(&v.final_state);
+            } else {
+                state = *y0; // continue the chain from the initial state after a failure
+            }
+            out.push(v);
+        }
+        out
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .build()
+        .map_err(|e| Error::invalid("threads", e.to_string()))?;
+    let results: Vec<Vec<SweepValue>> = pool.install(|| chains.par_iter().map(run_chain).collect());
+    Ok(results.into_iter().flatten().collect())
+}

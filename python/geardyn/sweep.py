@@ -1,0 +1,358 @@
+"""`gd.bifurcation`: sweeps over Ω (or any system parameter) in the Rust core, in parallel.
+
+The points are cut into chains of `chain_length` consecutive values; chains run in parallel
+in the core (rayon), and with continuation each value starts from the previous one's final
+state (each chain first warmed up on the `warmup` values before it). The layout depends only
+on the inputs, so results are bit-identical with any number of threads. Python only batches
+chains, to report progress and to checkpoint: an interrupted sweep keeps every finished chain
+and `resume=True` continues it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from geardyn import _core
+from geardyn.simulate import initial_state_of, solver_options
+from geardyn.system import STATE_NAMES, GearBearingSystem
+
+DIRECTIONS = ("up", "down")
+SECTIONS = ("stroboscopic", "contact_loss")
+
+
+def motion_name(code: int) -> str:
+    """Name of a motion code: n ≥ 1 → 'P-n', −1 quasi-periodic, −2 chaotic, 0 unresolved."""
+    code = int(code)
+    if code >= 1:
+        return f"P-{code}"
+    return {-1: "quasi-periodic", -2: "chaotic"}.get(code, "unresolved")
+
+
+def _points(system: GearBearingSystem, omega, parameter, stiffness):
+    """(systems, omegas, parameter name, parameter values) of the sweep, validated."""
+    if stiffness is not None:
+        system = system.with_(stiffness=stiffness)
+    if parameter is None:
+        values = np.atleast_1d(np.asarray(omega, dtype=float))
+        if values.ndim != 1 or values.size == 0 or not np.all(np.isfinite(values)) or np.any(values <= 0):
+            raise ValueError("omega must be a non-empty 1-D array of finite values > 0")
+        return [system] * values.size, values, "omega", values
+    name, values = parameter
+    if not isinstance(name, str) or name not in GearBearingSystem.model_fields or name == "pair":
+        raise ValueError(f"parameter name must be a field of GearBearingSystem, got {name!r}")
+    values = list(values)
+    if not values:
+        raise ValueError("parameter values must not be empty")
+    if omega is None or np.ndim(omega) != 0:
+        raise ValueError("a parameter sweep needs one scalar omega")
+    systems = [system.with_(**{name: v}) for v in values]  # each validated: errors name the field
+    return systems, np.full(len(values), float(omega)), name, np.asarray(values)
+
+
+def _fingerprint(systems, omegas, options) -> str:
+    h = hashlib.sha256()
+    for s in {id(s): s for s in systems}.values():
+        h.update(s.model_dump_json().encode())
+    h.update(np.asarray(omegas).tobytes())
+    h.update(json.dumps(options, sort_keys=True, default=str).encode())
+    return h.hexdigest()[:16]
+
+
+def bifurcation(
+    system: GearBearingSystem,
+    omega=None,
+    *,
+    parameter: tuple[str, Sequence] | None = None,
+    transient: int = 500,
+    record: int = 200,
+    section: str = "stroboscopic",
+    direction: str = "up",
+    continuation: bool = True,
+    stiffness: str | None = None,
+    method: str = "dopri5",
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    lyapunov_periods: int = 200,
+    chain_length: int = 64,
+    warmup: int = 8,
+    threads: int | None = None,
+    initial_state=None,
+    strobe_phase: float = 0.0,
+    max_period: int = 64,
+    progress: Callable[[int, int], None] | None = None,
+    checkpoint: str | Path | None = None,
+    resume: bool = False,
+):
+    """Bifurcation diagram over `omega` (array) or `parameter=(name, values)` at one Ω.
+
+    Returns an xarray.Dataset (direction × value × sample): the Poincaré points (δ, δ̇ and the
+    state), per value the disengagement and back-side ratios, impact rate, motion class and
+    period (P-n from the stroboscopic section with a tolerance of 1e3·rtol relative to the
+    attractor; aperiodic values get a two-trajectory Lyapunov exponent over
+    `lyapunov_periods` periods: chaotic above 5e-3 per mesh period, quasi-periodic below),
+    and the solver statistics. `progress(done, total)` is called after every batch of chains;
+    with `checkpoint` (a folder), finished chains are written there as they complete, with the
+    partial dataset `partial.nc`, and `resume=True` continues an interrupted sweep from it.
+    """
+    if not isinstance(system, GearBearingSystem):
+        raise TypeError(f"system must be a GearBearingSystem, got {type(system).__name__}")
+    if section not in SECTIONS:
+        raise ValueError(f"section must be one of {SECTIONS}, got {section!r}")
+    if direction not in ("up", "down", "both"):
+        raise ValueError(f"direction must be 'up', 'down' or 'both', got {direction!r}")
+    for name, v, lo in (
+        ("transient", transient, 0),
+        ("record", record, 4),
+        ("chain_length", chain_length, 1),
+        ("warmup", warmup, 0),
+        ("lyapunov_periods", lyapunov_periods, 0),
+        ("max_period", max_period, 1),
+    ):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
+            raise ValueError(f"{name} must be an integer ≥ {lo}, got {v!r}")
+    threads = threads or os.cpu_count() or 1
+    if not isinstance(threads, int) or threads < 1:
+        raise ValueError(f"threads must be a positive integer, got {threads!r}")
+    systems, omegas, pname, pvalues = _points(system, omega, parameter, stiffness)
+    y0 = initial_state_of(systems[0], initial_state)
+    options = {
+        **solver_options(method, rtol, atol, 256),
+        "transient": int(transient),
+        "periods": int(record),
+        "strobe_phase": float(strobe_phase),
+        "section": section,
+        "continuation": bool(continuation),
+        "chain_length": int(chain_length),
+        "warmup": int(warmup),
+        "lyapunov_periods": int(lyapunov_periods),
+        "period_tol": max(1e3 * rtol, 1e-9),
+        "max_period": int(max_period),
+    }
+    directions = ["up", "down"] if direction == "both" else [direction]
+    key = _fingerprint(systems, omegas, {**options, "y0": y0.tolist(), "directions": directions})
+    n = len(omegas)
+    n_chains = math.ceil(n / chain_length)
+    done: dict[str, dict[int, dict]] = {d: {} for d in directions}
+    if resume:
+        if checkpoint is None:
+            raise ValueError("resume=True needs the checkpoint file of the interrupted sweep")
+        done = _load_checkpoint(Path(checkpoint), key, directions)
+    cores = {id(s): s.core for s in systems}
+    models = [cores[id(s)] for s in systems]
+    total = n_chains * len(directions)
+    t0 = time.perf_counter()
+    batch = 2 * threads
+    for d in directions:
+        order = np.arange(n) if d == "up" else np.arange(n)[::-1]
+        m_d, w_d = [models[i] for i in order], omegas[order].tolist()
+        todo = [c for c in range(n_chains) if c not in done[d]]
+        for k in range(0, len(todo), batch):
+            group = todo[k : k + batch]
+            # contiguous runs of chains: one core call each
+            for c0, c1 in _runs(group):
+                raw = _core.sweep_points(
+                    m_d, w_d, y0.tolist(), {**options, "threads": threads, "chains": (c0, c1)}
+                )
+                _split_chains(raw, c0, c1, chain_length, n, done[d])
+            if checkpoint is not None:
+                partial = _dataset(done, systems[0], omegas, pname, pvalues, n, options)
+                _save_checkpoint(Path(checkpoint), key, done, partial)
+            if progress is not None:
+                progress(sum(len(v) for v in done.values()), total)
+    ds = _dataset(done, systems[0], omegas, pname, pvalues, n, options)
+    ds.attrs["wall_time_s"] = time.perf_counter() - t0
+    ds.attrs["threads"] = threads
+    return ds
+
+
+def _runs(chains: list[int]) -> list[tuple[int, int]]:
+    runs: list[tuple[int, int]] = []
+    for c in sorted(chains):
+        if runs and runs[-1][1] == c:
+            runs[-1] = (runs[-1][0], c + 1)
+        else:
+            runs.append((c, c + 1))
+    return runs
+
+
+def _split_chains(raw: dict, c0: int, c1: int, length: int, n: int, into: dict) -> None:
+    """Cut a core result covering chains [c0, c1) into per-chain dicts of arrays."""
+    offset = 0
+    for c in range(c0, c1):
+        size = min((c + 1) * length, n) - c * length
+        sl = slice(offset, offset + size)
+        into[c] = {k: raw[k][sl] for k in CHAIN_KEYS}
+        offset += size
+
+
+def _assemble(chains: dict[int, dict], n: int, length: int, width: int, n_state: int) -> dict:
+    """Per-direction arrays in sweep order; values of chains not (yet) computed are NaN/0."""
+    rows = max((c["section"].shape[1] for c in chains.values()), default=0)
+    out = {
+        "section": np.full((n, rows, width), np.nan),
+        "section_count": np.zeros(n, dtype=np.int64),
+        "motion_code": np.zeros(n, dtype=np.int32),
+        "event_counts": np.zeros((n, 4), dtype=np.int64),
+        "final_state": np.full((n, n_state), np.nan),
+        "error": [""] * n,
+    }
+    for k in ("disengagement_ratio", "back_side_ratio", "impacts_per_period", "line_fraction", "lyapunov"):
+        out[k] = np.full(n, np.nan)
+    for k in ("steps", "rejected", "rhs_evals"):
+        out[k] = np.zeros(n, dtype=np.int64)
+    for c, ch in chains.items():
+        a = c * length
+        b = min(a + length, n)
+        for k in out:
+            if k == "section":
+                out[k][a:b, : ch[k].shape[1]] = ch[k]
+            elif k == "error":
+                out[k][a:b] = [e or "" for e in ch[k]]
+            else:
+                out[k][a:b] = ch[k]
+    return out
+
+
+def _dataset(done, system, omegas, pname, pvalues, n, options):
+    import xarray as xr
+
+    from geardyn.io import provenance
+
+    names = STATE_NAMES[system.form]
+    width = 2 + len(names)
+    bc, wn = system.scale_length, system.natural_frequency
+    per_dir = {}
+    for d, chains in done.items():
+        arrays = _assemble(chains, n, options["chain_length"], width, len(names))
+        if d == "down":  # back to increasing parameter order
+            arrays = {k: (v[::-1] if isinstance(v, np.ndarray) else v[::-1]) for k, v in arrays.items()}
+        per_dir[d] = arrays
+    dirs = list(per_dir)
+
+    def stack(k):
+        return np.stack([per_dir[d][k] for d in dirs])
+
+    sec = stack("section")
+    codes = stack("motion_code")
+    dims = ("direction", "value")
+    data = {
+        "section_delta": (
+            dims + ("sample",),
+            sec[..., 0] * bc,
+            {"units": "m", "long_name": "δ on the section"},
+        ),
+        "section_delta_dot": (dims + ("sample",), sec[..., 1] * bc * wn, {"units": "m/s"}),
+        "section_state": (
+            dims + ("sample", "state"),
+            sec[..., 2:],
+            {"units": "1", "long_name": "state over b_c (τ-derivatives) on the section"},
+        ),
+        "section_count": (dims, stack("section_count")),
+        "disengagement_ratio": (dims, stack("disengagement_ratio"), {"units": "1"}),
+        "back_side_ratio": (dims, stack("back_side_ratio"), {"units": "1"}),
+        "impacts_per_period": (dims, stack("impacts_per_period"), {"units": "1/mesh period"}),
+        "lyapunov": (
+            dims,
+            stack("lyapunov"),
+            {"units": "1/mesh period", "long_name": "largest Lyapunov exponent (two-trajectory)"},
+        ),
+        "line_fraction": (dims, stack("line_fraction"), {"units": "1"}),
+        "motion_code": (
+            dims,
+            codes,
+            {"flag_meanings": "n>=1: P-n, -1 quasi-periodic, -2 chaotic, 0 unresolved"},
+        ),
+        "motion": (dims, np.vectorize(motion_name, otypes=[object])(codes).astype(str)),
+        "period": (dims, np.where(codes > 0, codes, 0)),
+        "event_counts": (dims + ("event_kind",), stack("event_counts")),
+        "final_state": (dims + ("state",), stack("final_state")),
+        "steps": (dims, stack("steps")),
+        "rejected": (dims, stack("rejected")),
+        "rhs_evals": (dims, stack("rhs_evals")),
+        "error": (dims, np.array([per_dir[d]["error"] for d in dirs], dtype=str)),
+    }
+    coords = {
+        "direction": dirs,
+        "value": np.arange(n),
+        "state": names,
+        "event_kind": ["contact_loss", "drive_impact", "back_impact", "back_release"],
+        "omega": ("value", np.asarray(omegas)),
+    }
+    if pname != "omega":
+        coords[pname] = ("value", np.asarray(pvalues))
+    ds = xr.Dataset(data, coords=coords)
+    ds = ds.swap_dims({"value": pname}).drop_vars("value")
+    ds.attrs.update(provenance(system, **{k: v for k, v in options.items()}))
+    ds.attrs.update(
+        {
+            "parameter": pname,
+            "section": options["section"],
+            "stiffness_model": system.stiffness,
+            "rpm_per_omega": float(system.rpm(1.0)),
+            "half_backlash_m": system.half_backlash,
+            "completed_chains": json.dumps({d: sorted(c) for d, c in done.items()}),
+        }
+    )
+    return ds
+
+
+CHAIN_KEYS = (
+    "section",
+    "section_count",
+    "motion_code",
+    "event_counts",
+    "final_state",
+    "disengagement_ratio",
+    "back_side_ratio",
+    "impacts_per_period",
+    "line_fraction",
+    "lyapunov",
+    "steps",
+    "rejected",
+    "rhs_evals",
+    "error",
+)
+
+
+def _save_checkpoint(folder: Path, key: str, done: dict, dataset) -> None:
+    """Every finished chain as it came from the core (exact), plus the partial dataset."""
+    from geardyn.io import write_netcdf
+
+    folder.mkdir(parents=True, exist_ok=True)
+    for d, chains in done.items():
+        for c, ch in chains.items():
+            f = folder / f"{d}_{c:05d}.npz"
+            if not f.exists():
+                tmp = folder / f".{d}_{c:05d}.tmp.npz"
+                np.savez(
+                    tmp, **{k: np.asarray(ch[k], dtype=str if k == "error" else None) for k in CHAIN_KEYS}
+                )
+                os.replace(tmp, f)
+    (folder / "manifest.json").write_text(json.dumps({"fingerprint": key}))
+    tmp = folder / ".partial.nc.tmp"
+    write_netcdf(dataset, tmp)
+    os.replace(tmp, folder / "partial.nc")
+
+
+def _load_checkpoint(folder: Path, key: str, directions: list[str]) -> dict:
+    done: dict[str, dict[int, dict]] = {d: {} for d in directions}
+    manifest = folder / "manifest.json"
+    if not manifest.is_file():
+        return done
+    if json.loads(manifest.read_text()).get("fingerprint") != key:
+        raise ValueError(f"{folder} holds a sweep with other inputs; remove it or do not resume")
+    for d in directions:
+        for f in sorted(folder.glob(f"{d}_*.npz")):
+            with np.load(f) as z:
+                ch = {k: z[k] for k in CHAIN_KEYS}
+            ch["error"] = [str(e) for e in ch["error"]]
+            done[d][int(f.stem.split("_")[1])] = ch
+    return done
