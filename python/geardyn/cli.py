@@ -95,8 +95,12 @@ def tvms(
     )
 
 
-StiffnessOpt = Annotated[str | None, typer.Option(
-    "--stiffness", help="dtvms | fttvms | fttvms_free | rectangular | constant (default: the preset's)")]
+StiffnessOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--stiffness", help="dtvms | fttvms | fttvms_free | rectangular | constant (default: the preset's)"
+    ),
+]
 Omega = Annotated[float, typer.Option("--omega", help="dimensionless mesh frequency Ω = ω_h/ω_n")]
 Rtol = Annotated[float, typer.Option("--rtol", help="relative tolerance of DOPRI5 (dimensionless states)")]
 
@@ -111,7 +115,9 @@ def response(
     transient: Annotated[int, typer.Option(help="mesh periods discarded")] = 500,
     periods: Annotated[int, typer.Option(help="mesh periods recorded")] = 100,
     samples: Annotated[int, typer.Option("--samples", help="samples per mesh period")] = 128,
-    method: Annotated[str, typer.Option(help="dopri5 | rk4 (the paper's, blind to events) | rk4-events")] = "dopri5",
+    method: Annotated[
+        str, typer.Option(help="dopri5 | rk4 (the paper's, blind to events) | rk4-events")
+    ] = "dopri5",
     rtol: Rtol = 1e-8,
     out: Out = Path("out/response"),
     as_json: Json = False,
@@ -120,15 +126,29 @@ def response(
     from geardyn import jobs
 
     conf = _resolve(preset, config, sets)
-    s = _run(jobs.response, conf, out, omega, stiffness=stiffness, transient=transient, periods=periods,
-             samples_per_period=samples, method=method, rtol=rtol)
-    _report(s, as_json, [
-        f"Ω = {s['omega']:.5f} ({s['rpm']:.0f} rpm, {s['stiffness_model']})",
-        f"disengagement ratio  {s['disengagement_ratio']:.4f}   back-side ratio {s['back_side_ratio']:.4f}",
-        f"impacts per period   {s['impacts_per_period']:.3f}   distinct Poincaré points "
-        f"{s['distinct_strobe_points']}",
-        f"wrote {len(s['files'])} files to {out}  ({s['wall_time_s']:.2f} s in the core)",
-    ])
+    s = _run(
+        jobs.response,
+        conf,
+        out,
+        omega,
+        stiffness=stiffness,
+        transient=transient,
+        periods=periods,
+        samples_per_period=samples,
+        method=method,
+        rtol=rtol,
+    )
+    _report(
+        s,
+        as_json,
+        [
+            f"Ω = {s['omega']:.5f} ({s['rpm']:.0f} rpm, {s['stiffness_model']})",
+            f"disengagement ratio  {s['disengagement_ratio']:.4f}   back-side ratio {s['back_side_ratio']:.4f}",
+            f"impacts per period   {s['impacts_per_period']:.3f}   distinct Poincaré points "
+            f"{s['distinct_strobe_points']}",
+            f"wrote {len(s['files'])} files to {out}  ({s['wall_time_s']:.2f} s in the core)",
+        ],
+    )
 
 
 @app.command()
@@ -147,15 +167,20 @@ def disengagement(
     from geardyn import jobs
 
     conf = _resolve(preset, config, sets)
-    s = _run(jobs.disengagement, conf, omega, periods=periods, transient=transient, stiffness=stiffness,
-             rtol=rtol)
-    _report(s, as_json, [
-        f"Ω = {s['omega']:.5f} ({s['rpm']:.0f} rpm), {s['periods']} periods, {s['stiffness_model']}",
-        f"disengagement ratio  {s['disengagement_ratio']:.6f}",
-        f"back-side ratio      {s['back_side_ratio']:.6f}",
-        f"impacts per period   {s['impacts_per_period']:.4f}",
-        f"core time            {s['wall_time_s']:.3f} s",
-    ])
+    s = _run(
+        jobs.disengagement, conf, omega, periods=periods, transient=transient, stiffness=stiffness, rtol=rtol
+    )
+    _report(
+        s,
+        as_json,
+        [
+            f"Ω = {s['omega']:.5f} ({s['rpm']:.0f} rpm), {s['periods']} periods, {s['stiffness_model']}",
+            f"disengagement ratio  {s['disengagement_ratio']:.6f}",
+            f"back-side ratio      {s['back_side_ratio']:.6f}",
+            f"impacts per period   {s['impacts_per_period']:.4f}",
+            f"core time            {s['wall_time_s']:.3f} s",
+        ],
+    )
 
 
 def main() -> None:  # pragma: no cover - console entry

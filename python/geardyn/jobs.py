@@ -190,16 +190,32 @@ def response_summary(ds) -> dict:
     }
 
 
-def response(config: dict, out: Path, omega: float, stiffness: str | None = None, transient: int = 500,
-             periods: int = 100, samples_per_period: int = 128, method: str = "dopri5",
-             rtol: float = 1e-8) -> dict:
+def response(
+    config: dict,
+    out: Path,
+    omega: float,
+    stiffness: str | None = None,
+    transient: int = 500,
+    periods: int = 100,
+    samples_per_period: int = 128,
+    method: str = "dopri5",
+    rtol: float = 1e-8,
+) -> dict:
     """Response job: time history, phase portrait with Poincaré points, spectrum, mesh force."""
     from geardyn.simulate import simulate
 
     out = Path(out)
     system = system_of(config, stiffness)
-    ds = simulate(system, omega=omega, transient=transient, periods=periods,
-                  samples_per_period=samples_per_period, method=method, rtol=rtol, atol=rtol * 1e-2)
+    ds = simulate(
+        system,
+        omega=omega,
+        transient=transient,
+        periods=periods,
+        samples_per_period=samples_per_period,
+        method=method,
+        rtol=rtol,
+        atol=rtol * 1e-2,
+    )
     write_netcdf(ds, out / "response.nc")
     figures = {
         "time_history.png": plots.plot_time_history(ds, cycles=min(periods, 10)),
@@ -213,14 +229,28 @@ def response(config: dict, out: Path, omega: float, stiffness: str | None = None
     return {**response_summary(ds), "files": sorted(p.name for p in out.iterdir())}
 
 
-def disengagement(config: dict, omega: float, periods: int = 100_000, transient: int = 500,
-                  stiffness: str | None = None, rtol: float = 1e-8) -> dict:
+def disengagement(
+    config: dict,
+    omega: float,
+    periods: int = 100_000,
+    transient: int = 500,
+    stiffness: str | None = None,
+    rtol: float = 1e-8,
+) -> dict:
     """Disengagement and back-side ratios over `periods` steady mesh periods (Fig. 11)."""
     from geardyn.simulate import simulate
 
     system = system_of(config, stiffness)
-    ds = simulate(system, omega=omega, transient=transient, periods=periods, samples_per_period=0,
-                  rtol=rtol, atol=rtol * 1e-2, record_events=False)
+    ds = simulate(
+        system,
+        omega=omega,
+        transient=transient,
+        periods=periods,
+        samples_per_period=0,
+        rtol=rtol,
+        atol=rtol * 1e-2,
+        record_events=False,
+    )
     a = ds.attrs
     return {
         "omega": a["omega"],

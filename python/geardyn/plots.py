@@ -152,8 +152,9 @@ def _shade_separation(ax, x, state) -> None:
             continue
         edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(int), [0]])))
         for i, (a, b) in enumerate(zip(edges[::2], edges[1::2])):
-            ax.axvspan(x[a], x[min(b, len(x) - 1)], color=color, alpha=0.18, lw=0,
-                       label=label if i == 0 else None)
+            ax.axvspan(
+                x[a], x[min(b, len(x) - 1)], color=color, alpha=0.18, lw=0, label=label if i == 0 else None
+            )
 
 
 def plot_time_history(ds, cycles: float | None = 10):
@@ -179,15 +180,39 @@ def plot_phase_portrait(ds, section: str = "strobe", ax=None, label: str | None 
     own = ax is None
     if own:
         fig, ax = figure(4.6, 4.0)
-    ax.plot(ds.delta.values * MICRO, ds.delta_dot.values, color=color, lw=0.5, alpha=0.7,
-            label=label or "trajectory")
+    ax.plot(
+        ds.delta.values * MICRO,
+        ds.delta_dot.values,
+        color=color,
+        lw=0.5,
+        alpha=0.7,
+        label=label or "trajectory",
+    )
     if section == "strobe":
-        ax.plot(ds.strobe_delta.values * MICRO, ds.strobe_delta_dot.values, "o", ms=3.5, color="tab:red",
-                mec="k", mew=0.4, label="Poincaré (stroboscopic)", zorder=3)
+        ax.plot(
+            ds.strobe_delta.values * MICRO,
+            ds.strobe_delta_dot.values,
+            "o",
+            ms=3.5,
+            color="tab:red",
+            mec="k",
+            mew=0.4,
+            label="Poincaré (stroboscopic)",
+            zorder=3,
+        )
     else:
         loss = ds.event_kind.values == 0
-        ax.plot(ds.event_delta.values[loss] * MICRO, ds.event_delta_dot.values[loss], "o", ms=3.5,
-                color="tab:red", mec="k", mew=0.4, label="Poincaré (contact loss)", zorder=3)
+        ax.plot(
+            ds.event_delta.values[loss] * MICRO,
+            ds.event_delta_dot.values[loss],
+            "o",
+            ms=3.5,
+            color="tab:red",
+            mec="k",
+            mew=0.4,
+            label="Poincaré (contact loss)",
+            zorder=3,
+        )
     ax.set_xlabel("δ (µm)")
     ax.set_ylabel("δ̇ (m/s)")
     if own:

@@ -179,8 +179,11 @@ def to_dataset(system: GearBearingSystem, omega: float, raw: dict):
     )
     data["event_delta"] = (("event",), raw["event_obs"][:, 0] * bc, {"units": "m"})
     data["event_delta_dot"] = (("event",), raw["event_obs"][:, 1] * bc * wn, {"units": "m/s"})
-    data["event_phase"] = (("event",), np.mod(raw["event_time"] / period_tau, 1.0),
-                           {"units": "1", "long_name": "mesh phase at the event"})
+    data["event_phase"] = (
+        ("event",),
+        np.mod(raw["event_time"] / period_tau, 1.0),
+        {"units": "1", "long_name": "mesh phase at the event"},
+    )
     data["strobe_time"] = (("strobe",), raw["strobe_time"] / wn, {"units": "s"})
     data["strobe_state"] = (("strobe", "state"), raw["strobe_state"], {"units": "1"})
     data["strobe_delta"] = (("strobe",), raw["strobe_obs"][:, 0] * bc, {"units": "m"})
@@ -198,7 +201,7 @@ def to_dataset(system: GearBearingSystem, omega: float, raw: dict):
             "natural_frequency_rad_s": wn,
             "mean_stiffness_N_per_m": kbar,
             "length_scale_m": bc,
-        "half_backlash_m": system.half_backlash,
+            "half_backlash_m": system.half_backlash,
             "stiffness_model": system.stiffness,
             "form": system.form,
             "disengagement_ratio": raw["mode_time"][1] / rec,

@@ -122,6 +122,10 @@ def bifurcation(
     if not isinstance(threads, int) or threads < 1:
         raise ValueError(f"threads must be a positive integer, got {threads!r}")
     systems, omegas, pname, pvalues = _points(system, omega, parameter, stiffness)
+    # "up" is increasing parameter, "down" decreasing, whatever order the values came in
+    if np.issubdtype(np.asarray(pvalues).dtype, np.number):
+        order = np.argsort(pvalues, kind="stable")
+        systems, omegas, pvalues = [systems[i] for i in order], omegas[order], np.asarray(pvalues)[order]
     y0 = initial_state_of(systems[0], initial_state)
     options = {
         **solver_options(method, rtol, atol, 256),
@@ -189,13 +193,13 @@ def _split_chains(raw: dict, c0: int, c1: int, length: int, n: int, into: dict) 
     for c in range(c0, c1):
         size = min((c + 1) * length, n) - c * length
         sl = slice(offset, offset + size)
-        into[c] = {k: raw[k][sl] for k in CHAIN_KEYS}
+        into[c] = {k: raw[k][sl] for k in CHAIN_KEYS if k != "error"}
+        into[c]["error"] = [e or "" for e in raw["error"][sl]]
         offset += size
 
 
-def _assemble(chains: dict[int, dict], n: int, length: int, width: int, n_state: int) -> dict:
+def _assemble(chains: dict[int, dict], n: int, length: int, width: int, n_state: int, rows: int) -> dict:
     """Per-direction arrays in sweep order; values of chains not (yet) computed are NaN/0."""
-    rows = max((c["section"].shape[1] for c in chains.values()), default=0)
     out = {
         "section": np.full((n, rows, width), np.nan),
         "section_count": np.zeros(n, dtype=np.int64),
@@ -215,7 +219,7 @@ def _assemble(chains: dict[int, dict], n: int, length: int, width: int, n_state:
             if k == "section":
                 out[k][a:b, : ch[k].shape[1]] = ch[k]
             elif k == "error":
-                out[k][a:b] = [e or "" for e in ch[k]]
+                out[k][a:b] = ch[k]
             else:
                 out[k][a:b] = ch[k]
     return out
@@ -230,8 +234,9 @@ def _dataset(done, system, omegas, pname, pvalues, n, options):
     width = 2 + len(names)
     bc, wn = system.scale_length, system.natural_frequency
     per_dir = {}
+    rows = max((c["section"].shape[1] for chains in done.values() for c in chains.values()), default=0)
     for d, chains in done.items():
-        arrays = _assemble(chains, n, options["chain_length"], width, len(names))
+        arrays = _assemble(chains, n, options["chain_length"], width, len(names), rows)
         if d == "down":  # back to increasing parameter order
             arrays = {k: (v[::-1] if isinstance(v, np.ndarray) else v[::-1]) for k, v in arrays.items()}
         per_dir[d] = arrays

@@ -135,6 +135,9 @@ impl Options {
     }
 }
 
+/// A state beyond this (in units of b_c) has left any physical regime: reported as diverged.
+pub const DIVERGED: f64 = 1e12;
+
 /// Number of derived quantities per sample: see [`Observables`].
 pub const N_OBS: usize = 7;
 
@@ -357,6 +360,13 @@ where
                     }
                 }
                 y = *self.st.y();
+            }
+            if y.iter().any(|v| v.abs() > DIVERGED) {
+                return Err(Error::Integration {
+                    message: format!("the solution diverged (|state| > {DIVERGED:e} b_c)"),
+                    time: self.abs_time(period),
+                    state: y.to_vec(),
+                });
             }
         }
         if self.recording {

@@ -291,3 +291,22 @@ fn grazing_start_on_the_surface_enters_contact() {
     assert!(max <= 1.0 + 2.0 * w + 1e-9, "δ ran away: max {max}");
     assert!(max > 1.0 + 2.0 * w - 1e-3);
 }
+
+/// Parametric resonance of a rectangular TVMS without friction: with two-sided contact the
+/// response outgrows the backlash and diverges; that is reported, with time and state.
+#[test]
+fn divergence_is_an_error_not_a_nan() {
+    let mut p = params(0.354_001_189_859_291_24, 0.05, 0.0);
+    p.te.clear();
+    let rect = RectangularStiffness::new(1.3, 0.4534, 0.6456).unwrap();
+    let sys = System::new(p, Mesh::new(Stiffness::Rectangular(rect), None).unwrap()).unwrap();
+    let mut m = GearModel::<Torsional>::new(&sys, 1.7725).unwrap();
+    let opts = Options { periods: 20_000, method: tight(), ..Options::default() };
+    match simulate(&mut m, &[1.36, 0.01], &opts) {
+        Err(Error::Integration { message, time, state }) => {
+            assert!(message.contains("diverged"), "{message}");
+            assert!(time > 0.0 && state.iter().all(|v| v.is_finite()));
+        }
+        other => panic!("expected divergence, got {other:?}"),
+    }
+}

@@ -1,0 +1,237 @@
+"""gd.bifurcation: classification, a period-doubling cascade against shooting, the separation
+onset against the closed-form linear response, coexisting attractors, determinism, resume."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import geardyn as gd
+from geardyn import _core
+from geardyn.sweep import bifurcation, motion_name
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return gd.GearBearingSystem.from_preset("chen2026")
+
+
+@pytest.fixture(scope="module")
+def cascade(paper):
+    """Torsional backlash oscillator (constant stiffness, TE forcing) with a period-doubling
+    cascade P-2 → P-4 → P-8 as Ω decreases through ≈ 1.18."""
+    return paper.with_(
+        stiffness="constant",
+        form="torsional",
+        mu=0.0,
+        te_amplitude=3e-6,
+        mesh_damping_ratio=0.03,
+        load_torque=10.0,
+    )
+
+
+# -- classification of synthetic sections ---------------------------------------------------
+def _classify(points, lyapunov=None):
+    pts = np.asarray(points, dtype=float)
+    code, _ = _core.classify_section(pts.ravel().tolist(), pts.shape[1], lyapunov)
+    return motion_name(code)
+
+
+@pytest.mark.parametrize("n", [1, 2, 4])
+def test_periodic_sections(n):
+    k = np.arange(300) % n
+    assert _classify(np.column_stack([np.sin(1.7 * k) + 3, np.cos(k)])) == f"P-{n}"
+
+
+def test_quasi_periodic_and_chaotic_sections():
+    k = np.arange(300)
+    theta = 2 * np.pi * k * (np.sqrt(5) - 1) / 2  # an irrational rotation: a closed curve
+    assert _classify(np.column_stack([np.cos(theta), np.sin(theta)])) == "quasi-periodic"
+    x = np.empty(300)
+    x[0] = 0.3
+    for i in range(1, 300):  # the logistic map at r = 4
+        x[i] = 4 * x[i - 1] * (1 - x[i - 1])
+    assert _classify(np.column_stack([x, x**2])) == "chaotic"
+    assert _classify(np.column_stack([x, x**2]), lyapunov=np.log(2)) == "chaotic"
+
+
+# -- the period-doubling cascade -----------------------------------------------------------
+def _two_period_map(system, omega, x):
+    ds = gd.simulate(
+        system,
+        omega=omega,
+        transient=0,
+        periods=2,
+        samples_per_period=0,
+        initial_state=x,
+        rtol=1e-12,
+        atol=1e-14,
+        record_events=False,
+    )
+    return np.asarray(ds.attrs["final_state"])
+
+
+def _p2_multipliers(system, omega, guess):
+    """Shooting on the 2-period stroboscopic map with a finite-difference Jacobian (an
+    independent reference: no classification, no sweep)."""
+    x = np.asarray(guess, dtype=float)
+    for _ in range(30):
+        fx = _two_period_map(system, omega, x)
+        jac = np.empty((2, 2))
+        for i in range(2):
+            h = np.zeros(2)
+            h[i] = 1e-6
+            jac[:, i] = (_two_period_map(system, omega, x + h) - _two_period_map(system, omega, x - h)) / 2e-6
+        step = np.linalg.solve(jac - np.eye(2), fx - x)
+        x = x - step
+        if np.max(np.abs(step)) < 1e-11:
+            break
+    return np.sort(np.linalg.eigvals(jac).real), x
+
+
+def test_period_doubling_located_within_1e3(cascade):
+    # reference: the P-2 orbit's multiplier through −1, by bisection on Ω
+    guess = bifurcation(cascade, [1.2], transient=1000, record=8, lyapunov_periods=0).final_state.values[0, 0]
+    lo, hi = 1.176, 1.192
+    _, x = _p2_multipliers(cascade, hi, guess)
+    for _ in range(14):  # to ~1e-6
+        mid = 0.5 * (lo + hi)
+        mu, x_mid = _p2_multipliers(cascade, mid, x)
+        if mu[0] < -1:
+            lo = mid
+        else:
+            hi, x = mid, x_mid
+    omega_pd = 0.5 * (lo + hi)
+    # the sweep, down from the P-2 window, with continuation
+    grid = np.round(np.arange(1.205, 1.165, -5e-4), 6)
+    ds = bifurcation(
+        cascade, grid, transient=2000, record=64, direction="down", lyapunov_periods=0, chain_length=1000
+    )
+    motion = ds.motion.sel(direction="down").values
+    omegas = ds.omega.values
+    assert set(motion[omegas > omega_pd + 1e-3]) == {"P-2"}
+    first_p4 = omegas[np.flatnonzero(motion == "P-4").max()]
+    assert abs(first_p4 - omega_pd) < 1e-3, (first_p4, omega_pd)
+
+
+# -- separation onset of the linear response ------------------------------------------------
+def test_up_sweep_separates_at_the_closed_form_onset(paper):
+    from scipy.optimize import brentq
+
+    from tests.test_dynamics import linear_response, static_part
+
+    sys = paper.with_(stiffness="constant", mu=0.0, load_torque=3.0, te_amplitude=2e-6)
+    f = sys.dimensionless()["load"]
+    # always in contact while min(δ − b) = f − |Δ̂| > 0: onset where |Δ̂(Ω)| = f
+    grid = np.linspace(0.3, 1.2, 91)
+    amp = np.array([abs(linear_response(sys, w)[3]) for w in grid])
+    i = np.flatnonzero(amp > f)[0]
+    onset = brentq(lambda w: abs(linear_response(sys, w)[3]) - f, grid[i - 1], grid[i], xtol=1e-12)
+    # start on the linear steady state at the first Ω, then continue up
+    w0 = onset - 0.02
+    y1, y2, x, _ = linear_response(sys, w0)
+    s1, s2, sx = static_part(sys)
+    y0 = [s1 + y1.real, s2 + y2.real, sx + x.real, -w0 * y1.imag, -w0 * y2.imag, -w0 * x.imag]
+    omegas = np.concatenate([np.linspace(w0, onset - 1e-4, 9), [onset + 1e-3]])
+    ds = bifurcation(
+        sys,
+        omegas,
+        transient=300,
+        record=50,
+        lyapunov_periods=0,
+        chain_length=100,
+        initial_state=y0,
+        rtol=1e-10,
+        atol=1e-12,
+    )
+    ratio = ds.disengagement_ratio.sel(direction="up").values
+    assert np.all(ratio[:-1] == 0.0) and ratio[-1] > 0.0
+
+
+# -- coexistence, determinism, resume ----------------------------------------------------------
+def test_up_and_down_keep_coexisting_attractors(cascade):
+    # below the primary resonance: a non-impacting and an impacting P-1 coexist (softening)
+    grid = np.round(np.linspace(0.38, 0.56, 19), 4)
+    ds = bifurcation(
+        cascade, grid, transient=500, record=64, direction="both", lyapunov_periods=0, chain_length=100
+    )
+    up, down = (ds.disengagement_ratio.sel(direction=d).values for d in ("up", "down"))
+    differ = np.flatnonzero(np.abs(up - down) > 0.01)
+    assert differ.size > 0, "expected a hysteresis band"
+    # independent check at one Ω of the band: long runs from the two sweeps' final states
+    i = differ[len(differ) // 2]
+    runs = [
+        gd.simulate(
+            cascade,
+            omega=float(grid[i]),
+            transient=2000,
+            periods=200,
+            samples_per_period=0,
+            initial_state=ds.final_state.sel(direction=d).values[i],
+        )
+        for d in ("up", "down")
+    ]
+    ratios = sorted(r.attrs["disengagement_ratio"] for r in runs)
+    assert ratios[0] == 0.0 and ratios[1] > 0.1, ratios
+
+
+def test_bit_identical_with_one_or_two_threads(paper):
+    grid = np.linspace(0.95, 1.0, 12)
+    kw = dict(transient=100, record=40, direction="both", chain_length=4, lyapunov_periods=50)
+    a = bifurcation(paper, grid, threads=1, **kw)
+    b = bifurcation(paper, grid, threads=2, **kw)
+    for v in a.data_vars:
+        np.testing.assert_array_equal(a[v].values, b[v].values, err_msg=v)
+
+
+def test_interrupt_and_resume_equal_one_run(paper, tmp_path):
+    grid = np.linspace(0.95, 1.0, 12)
+    kw = dict(transient=100, record=40, direction="both", chain_length=3, lyapunov_periods=20, threads=1)
+    whole = bifurcation(paper, grid, **kw)
+    calls = []
+
+    def stop_after_two(done, total):
+        calls.append(done)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        bifurcation(paper, grid, checkpoint=tmp_path / "cp", progress=stop_after_two, **kw)
+    partial = xr.open_dataset(tmp_path / "cp" / "partial.nc", engine="h5netcdf").load()
+    assert 0 < len(sum(__import__("json").loads(partial.attrs["completed_chains"]).values(), [])) < 8
+    resumed = bifurcation(paper, grid, checkpoint=tmp_path / "cp", resume=True, **kw)
+    for v in whole.data_vars:
+        np.testing.assert_array_equal(whole[v].values, resumed[v].values, err_msg=v)
+
+
+def test_parameter_sweep_and_contact_loss_section(paper):
+    ds = bifurcation(
+        paper,
+        0.97,
+        parameter=("mu", [0.0, 0.05, 0.1]),
+        transient=100,
+        record=40,
+        section="contact_loss",
+        lyapunov_periods=0,
+    )
+    assert list(ds.mu.values) == [0.0, 0.05, 0.1] and ds.attrs["parameter"] == "mu"
+    b = paper.half_backlash
+    d = ds.section_delta.values[np.isfinite(ds.section_delta.values)]
+    assert d.size > 0 and np.allclose(d, b, rtol=1e-8)  # contact is lost at δ = b
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(omega=[]), "omega"),
+        (dict(omega=[0.9, -1.0]), "omega"),
+        (dict(omega=[1.0], section="x"), "section"),
+        (dict(omega=[1.0], direction="sideways"), "direction"),
+        (dict(omega=[1.0], record=1), "record"),
+        (dict(omega=0.9, parameter=("wings", [1, 2])), "parameter"),
+        (dict(omega=0.9, parameter=("mu", [0.1, 0.9])), "mu"),
+        (dict(omega=[1.0], resume=True), "checkpoint"),
+    ],
+)
+def test_bad_sweep_input_refused(paper, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        bifurcation(paper, **kwargs)
