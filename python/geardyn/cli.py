@@ -143,7 +143,8 @@ def response(
         as_json,
         [
             f"Ω = {s['omega']:.5f} ({s['rpm']:.0f} rpm, {s['stiffness_model']})",
-            f"disengagement ratio  {s['disengagement_ratio']:.4f}   back-side ratio {s['back_side_ratio']:.4f}",
+            f"disengagement ratio  {s['disengagement_ratio']:.4f}   "
+            f"back-side ratio {s['back_side_ratio']:.4f}",
             f"impacts per period   {s['impacts_per_period']:.3f}   distinct Poincaré points "
             f"{s['distinct_strobe_points']}",
             f"wrote {len(s['files'])} files to {out}  ({s['wall_time_s']:.2f} s in the core)",
@@ -181,6 +182,94 @@ def disengagement(
             f"core time            {s['wall_time_s']:.3f} s",
         ],
     )
+
+
+@app.command()
+def bifurcation(
+    omega: Annotated[
+        str, typer.Option("--omega", help="Ω values: start:stop:count or a list a,b,c")
+    ] = "0.95:1.0:1001",
+    preset: Preset = None,
+    config: Config = None,
+    sets: Sets = None,
+    stiffness: Annotated[
+        list[str] | None,
+        typer.Option("--stiffness", help="stiffness model(s); give twice (dtvms, fttvms) to overlay"),
+    ] = None,
+    section: Annotated[str, typer.Option(help="stroboscopic | contact_loss")] = "stroboscopic",
+    direction: Annotated[str, typer.Option(help="up | down | both")] = "up",
+    transient: Annotated[int, typer.Option(help="mesh periods discarded per value")] = 500,
+    record: Annotated[int, typer.Option(help="mesh periods recorded per value")] = 200,
+    lyapunov: Annotated[
+        int,
+        typer.Option(
+            "--lyapunov", help="periods of the Lyapunov estimate for aperiodic values (0: spectral test only)"
+        ),
+    ] = 200,
+    rtol: Rtol = 1e-8,
+    threads: Annotated[int | None, typer.Option(help="worker threads (default: all cores)")] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="continue an interrupted sweep in --out")] = False,
+    out: Out = Path("out/bifurcation"),
+    as_json: Json = False,
+):
+    """Bifurcation diagram over Ω: Poincaré points, motion classes, intervals, disengagement."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    from geardyn import jobs
+    from geardyn.analysis import parse_range
+
+    conf = _resolve(preset, config, sets)
+    try:
+        grid = parse_range(omega)
+    except ValueError as exc:
+        _fail(f"--omega: {exc}")
+    columns = (
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} chains"),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+    )
+    with Progress(*columns, transient=as_json, disable=as_json) as bar:
+        tasks: dict = {}
+
+        def progress(model, done, total):
+            if model not in tasks:
+                tasks[model] = bar.add_task(model, total=total)
+            bar.update(tasks[model], completed=done)
+
+        try:
+            s = _run(
+                jobs.bifurcation,
+                conf,
+                out,
+                grid,
+                stiffness=stiffness,
+                section=section,
+                direction=direction,
+                transient=transient,
+                record=record,
+                rtol=rtol,
+                lyapunov_periods=lyapunov,
+                resume=resume,
+                threads=threads,
+                progress=progress,
+            )
+        except KeyboardInterrupt:
+            typer.echo(
+                f"interrupted: finished chains are kept in {out}/checkpoint_*/ "
+                "(partial.nc); run again with --resume to continue",
+                err=True,
+            )
+            raise typer.Exit(130) from None
+    lines = []
+    for model, m in s["models"].items():
+        for d, runs in m["intervals"].items():
+            lines.append(f"{model}, {d} sweep:")
+            lines += [f"  {r['motion']:<15} ({r['start']:.4f}, {r['end']:.4f})" for r in runs]
+    lines.append(f"wrote {len(s['files'])} files to {out}")
+    _report(s, as_json, lines)
 
 
 def main() -> None:  # pragma: no cover - console entry

@@ -265,3 +265,74 @@ def disengagement(
         "solver_steps": a["solver_steps"],
         "wall_time_s": a["wall_time_s"],
     }
+
+
+def bifurcation(
+    config: dict,
+    out: Path,
+    omega: np.ndarray,
+    stiffness: list[str] | None = None,
+    section: str = "stroboscopic",
+    direction: str = "up",
+    transient: int = 500,
+    record: int = 200,
+    rtol: float = 1e-8,
+    lyapunov_periods: int = 200,
+    resume: bool = False,
+    threads: int | None = None,
+    progress=None,
+) -> dict:
+    """Bifurcation job: one sweep per stiffness model, data written as it goes (checkpoint),
+    the diagram (models overlaid when several), the interval table."""
+    from geardyn.analysis import format_intervals, intervals
+    from geardyn.sweep import bifurcation as sweep
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    models = stiffness or [GearBearingSystem.from_config(config).stiffness]
+    results, summary = {}, {}
+    for model in models:
+        system = system_of(config, model)
+        ds = sweep(
+            system,
+            omega,
+            transient=transient,
+            record=record,
+            section=section,
+            direction=direction,
+            rtol=rtol,
+            atol=rtol * 1e-2,
+            lyapunov_periods=lyapunov_periods,
+            threads=threads,
+            checkpoint=out / f"checkpoint_{model}",
+            resume=resume,
+            progress=(lambda d, t, m=model: progress(m, d, t)) if progress else None,
+        )
+        write_netcdf(ds, out / f"bifurcation_{model}.nc")
+        results[model] = ds
+        dirs = list(ds.direction.values)
+        table = {d: intervals(ds, d) for d in dirs}
+        (out / f"intervals_{model}.txt").write_text(
+            "\n\n".join(f"{model}, {d} sweep\n{format_intervals(r)}" for d, r in table.items()) + "\n"
+        )
+        summary[model] = {
+            "intervals": {d: [r.__dict__ for r in rs] for d, rs in table.items()},
+            "disengagement_ratio": {d: ds.disengagement_ratio.sel(direction=d).values.tolist() for d in dirs},
+            "wall_time_s": ds.attrs["wall_time_s"],
+        }
+    for d in results[models[0]].direction.values:
+        plots.save(
+            plots.plot_bifurcation({m.upper(): results[m] for m in models}, direction=str(d)),
+            out / f"bifurcation_{d}.png",
+        )
+        if len(models) > 1:
+            for m in models:
+                plots.save(
+                    plots.plot_bifurcation({m.upper(): results[m]}, direction=str(d)),
+                    out / f"bifurcation_{m}_{d}.png",
+                )
+    return {
+        "omega": np.asarray(omega).tolist(),
+        "models": summary,
+        "files": sorted(p.name for p in out.iterdir() if p.is_file()),
+    }

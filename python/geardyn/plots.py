@@ -266,3 +266,61 @@ def plot_mesh_force(ds, cycles: float | None = 10, others: dict | None = None):
     ax.set_title(f"Dynamic mesh force, Ω = {ds.attrs['omega']:.4f}")
     legend_below(ax, ncols=len(series))
     return fig
+
+
+# -- bifurcation diagrams -------------------------------------------------------------------------
+def _class_colors(names):
+    """A stable colour per motion class: periods in blues/greens, aperiodic in red/orange."""
+    fixed = {
+        "P-1": "#1f77b4",
+        "P-2": "#2ca02c",
+        "P-4": "#9467bd",
+        "P-8": "#8c564b",
+        "P-3": "#17becf",
+        "quasi-periodic": "#ff7f0e",
+        "chaotic": "#d62728",
+        "unresolved": "#7f7f7f",
+    }
+    extra = iter(["#e377c2", "#bcbd22", "#aec7e8", "#98df8a", "#c5b0d5", "#c49c94", "#f7b6d2", "#dbdb8d"])
+    return {n: fixed.get(n) or next(extra, "#000000") for n in names}
+
+
+def plot_bifurcation(datasets: dict, direction: str = "up", variable: str = "section_delta"):
+    """Section points against the sweep parameter, coloured by motion class (one dataset) or by
+    model (several, overlaid), with the disengagement ratio below on the same axis."""
+    with plt.rc_context(STYLE):
+        fig, (ax, ax2) = plt.subplots(
+            2,
+            1,
+            figsize=(6.8, 5.6),
+            sharex=True,
+            layout="constrained",
+            gridspec_kw={"height_ratios": [3, 1.2]},
+        )
+    first = next(iter(datasets.values()))
+    pname = first.attrs["parameter"]
+    overlay = len(datasets) > 1
+    markers = ["o", "s", "^", "D"]
+    for k, (label, ds) in enumerate(datasets.items()):
+        sub = ds.sel(direction=direction)
+        x = sub[pname].values
+        y = sub[variable].values * (MICRO if variable == "section_delta" else 1.0)
+        xx = np.broadcast_to(x[:, None], y.shape)
+        if overlay:
+            ax.scatter(xx.ravel(), y.ravel(), s=0.6, marker=markers[k % 4], alpha=0.6, label=label, lw=0)
+        else:
+            motion = sub.motion.values
+            colors = _class_colors(list(dict.fromkeys(motion)))
+            for name, c in colors.items():
+                sel = motion == name
+                ax.scatter(xx[sel].ravel(), y[sel].ravel(), s=0.8, color=c, label=name, lw=0)
+        ax2.plot(x, sub.disengagement_ratio.values * 100, lw=1.0, label=label)
+    ax.set_ylabel("Poincaré section δ (µm)" if variable == "section_delta" else variable)
+    section = first.attrs.get("section", "stroboscopic")
+    ax.set_title(f"Bifurcation diagram ({section} section, {direction} sweep)")
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False, markerscale=8, fontsize=8)
+    ax2.set_ylabel("disengagement (%)")
+    ax2.set_xlabel("dimensionless mesh frequency Ω" if pname == "omega" else pname)
+    if overlay:
+        ax2.legend(fontsize=8)
+    return fig
