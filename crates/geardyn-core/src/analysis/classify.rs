@@ -52,7 +52,7 @@ impl Default for ClassifyOptions {
 
 /// Smallest period n of the section sequence `points` (rows of `dim` values), or None.
 pub fn detect_period(points: &[f64], dim: usize, max_period: u32, tol: f64) -> Option<u32> {
-    let rows = if dim == 0 { 0 } else { points.len() / dim };
+    let rows = points.len().checked_div(dim).unwrap_or(0);
     if rows < 2 {
         return None;
     }
@@ -127,7 +127,7 @@ pub fn line_fraction(series: &[f64]) -> f64 {
 
 /// Classify a section sequence; `series` is one coordinate of it for the spectral test.
 pub fn classify(points: &[f64], dim: usize, lyapunov: Option<f64>, opts: &ClassifyOptions) -> (Motion, f64) {
-    let rows = if dim == 0 { 0 } else { points.len() / dim };
+    let rows = points.len().checked_div(dim).unwrap_or(0);
     if rows < 4 {
         return (Motion::Unresolved, f64::NAN);
     }
@@ -172,7 +172,7 @@ mod tests {
         // noise below the tolerance is still periodic, above it not
         let mut p = periodic(2, 200);
         for (i, v) in p.iter_mut().enumerate() {
-            *v += 1e-7 * ((i * 7919) % 13) as f64 / 13.0;
+            *v += 1e-7 * ((i * i) as f64 * 0.37).sin(); // aperiodic noise
         }
         assert_eq!(detect_period(&p, 2, 64, 1e-5), Some(2));
         assert_eq!(detect_period(&p, 2, 64, 1e-9), None);

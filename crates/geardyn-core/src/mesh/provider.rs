@@ -220,14 +220,17 @@ pub struct FrictionArms {
 pub struct MeshState {
     pub kappa: f64,
     pub arms: FrictionArms,
+    /// The static transmission error e and de/du (phase derivative), when tabulated.
+    pub te: [f64; 2],
 }
 
 /// Stiffness + friction geometry, with the union of their breakpoints per mesh period.
 ///
-/// On each smooth interval between breakpoints, κ and the two friction arms are re-fitted as
-/// one vector Chebyshev series (1e-14 relative): one short Clenshaw loop per RHS evaluation
-/// instead of summing every pair's pieces. (A Fourier κ with w ≠ z1 depends on the period
-/// index and is evaluated directly.)
+/// On each smooth interval between breakpoints, κ, the two friction arms and (once a system
+/// supplies it, [`Mesh::tabulate_excitation`]) the transmission error are re-fitted as one
+/// vector Chebyshev series (1e-14 relative, short sub-pieces): one short Clenshaw loop per RHS
+/// evaluation instead of summing every pair's pieces and calling sin/cos. (A Fourier κ with
+/// w ≠ z1 depends on the period index and is evaluated directly.)
 #[derive(Debug, Clone)]
 pub struct Mesh {
     pub stiffness: Stiffness,
@@ -242,8 +245,11 @@ pub struct Mesh {
 struct IntervalTable {
     lo: f64,
     inv_width: f64,
-    pieces: Vec<ChebyshevVec<3>>,
+    pieces: Vec<ChebyshevVec<TABLE_WIDTH>>,
 }
+
+/// Tabulated per interval: κ, arm pinion, arm gear, e, de/du.
+const TABLE_WIDTH: usize = 5;
 
 /// Split intervals until every sub-piece needs at most this degree: short Clenshaw loops.
 const MAX_TABLE_DEGREE: usize = 10;
@@ -262,15 +268,28 @@ impl Mesh {
         bp.dedup_by(|a, b| (*a - *b).abs() < 1e-14);
         let kappa_tabulated = !matches!(stiffness, Stiffness::Fourier(_));
         let mut mesh = Self { stiffness, friction, breakpoints: bp, tables: Vec::new(), kappa_tabulated };
-        let arm_scale = mesh.friction.as_ref().map_or(1.0, |f| f.loa_length);
-        for i in 0..mesh.breakpoints.len() {
-            let lo = mesh.breakpoints[i];
-            let hi = mesh.breakpoints.get(i + 1).copied().unwrap_or(1.0);
+        mesh.build_tables(&|_| [0.0, 0.0], 1.0)?;
+        Ok(mesh)
+    }
+
+    /// Re-tabulate with a periodic excitation e(u) (returns [e, de/du]) of magnitude ~`scale`.
+    pub fn tabulate_excitation(&mut self, te: &dyn Fn(f64) -> [f64; 2], scale: f64) -> Result<()> {
+        self.build_tables(te, scale)
+    }
+
+    fn build_tables(&mut self, te: &dyn Fn(f64) -> [f64; 2], te_scale: f64) -> Result<()> {
+        let arm_scale = self.friction.as_ref().map_or(1.0, |f| f.loa_length);
+        let scales = [1.0, arm_scale, arm_scale, te_scale, te_scale];
+        let mut tables = Vec::with_capacity(self.breakpoints.len());
+        for i in 0..self.breakpoints.len() {
+            let lo = self.breakpoints[i];
+            let hi = self.breakpoints.get(i + 1).copied().unwrap_or(1.0);
             let mid = 0.5 * (lo + hi);
             let f = |u: f64| {
-                let k = if kappa_tabulated { mesh.stiffness.kappa(mid, 0, u) } else { 0.0 };
-                let a = mesh.arms(mid, u);
-                [k, a.pinion, a.gear]
+                let k = if self.kappa_tabulated { self.stiffness.kappa(mid, 0, u) } else { 0.0 };
+                let a = self.arms(mid, u);
+                let [e, de] = te(u);
+                [k, a.pinion, a.gear, e, de]
             };
             let mut n_sub = 1usize;
             let pieces = loop {
@@ -279,7 +298,7 @@ impl Mesh {
                     .map(|j| {
                         let a = lo + j as f64 * w;
                         let b = if j + 1 == n_sub { hi } else { a + w };
-                        ChebyshevVec::fit(f, a, b, TABLE_TOL, [1.0, arm_scale, arm_scale])
+                        ChebyshevVec::fit(f, a, b, TABLE_TOL, scales)
                     })
                     .collect::<Result<Vec<_>>>()?;
                 if n_sub >= 64 || pieces.iter().all(|p| p.degree() <= MAX_TABLE_DEGREE) {
@@ -288,9 +307,10 @@ impl Mesh {
                 n_sub *= 2;
             };
             let inv_width = n_sub as f64 / (hi - lo);
-            mesh.tables.push(IntervalTable { lo, inv_width, pieces });
+            tables.push(IntervalTable { lo, inv_width, pieces });
         }
-        Ok(mesh)
+        self.tables = tables;
+        Ok(())
     }
 
     /// Sorted distinct phases in [0, 1), starting with 0.
@@ -311,16 +331,16 @@ impl Mesh {
         let t = &self.tables[iv];
         // sub-piece by position; clamped so that both interval ends use the end pieces
         let j = (((u - t.lo) * t.inv_width) as usize).min(t.pieces.len() - 1);
-        let [k, a1, a2] = t.pieces[j].eval(u);
+        let [k, a1, a2, e, de] = t.pieces[j].eval(u);
         let kappa = if self.kappa_tabulated { k } else { self.stiffness.kappa(u, n, u) };
-        MeshState { kappa, arms: FrictionArms { pinion: a1, gear: a2 } }
+        MeshState { kappa, arms: FrictionArms { pinion: a1, gear: a2 }, te: [e, de] }
     }
 
     /// κ and friction arms evaluated from the providers themselves (the reference the tables
     /// are fitted to), on the smooth branch holding `mid`.
     #[inline]
     pub fn eval(&self, mid: f64, n: u64, u: f64) -> MeshState {
-        MeshState { kappa: self.stiffness.kappa(mid, n, u), arms: self.arms(mid, u) }
+        MeshState { kappa: self.stiffness.kappa(mid, n, u), arms: self.arms(mid, u), te: [0.0, 0.0] }
     }
 
     /// κ alone (the friction arms are not needed when μ = 0).

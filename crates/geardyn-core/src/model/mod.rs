@@ -13,7 +13,6 @@
 #![allow(clippy::needless_range_loop)] // fixed-size state arrays indexed in step
 
 pub mod simulate;
-mod trig;
 
 use crate::error::{require_finite, require_nonnegative, require_positive, Error, Result};
 use crate::mesh::{FrictionArms, Mesh, MeshState};
@@ -293,10 +292,26 @@ pub struct System {
 }
 
 impl System {
-    pub fn new(params: Params, mesh: Mesh) -> Result<Self> {
+    /// Validates the parameters and tabulates the transmission error with the mesh.
+    pub fn new(params: Params, mut mesh: Mesh) -> Result<Self> {
         params.validate()?;
+        if !params.te.is_empty() {
+            let scale: f64 = params.te.iter().map(|h| h.amplitude.abs() * h.order.max(1.0) * TAU).sum();
+            mesh.tabulate_excitation(&|u| te_exact(&params.te, u), scale.max(1e-300))?;
+        }
         Ok(Self { params, mesh })
     }
+}
+
+/// e(u) and de/du of the transmission-error harmonics (the reference the tables are fitted to).
+pub fn te_exact(te: &[Harmonic], u: f64) -> [f64; 2] {
+    let (mut e, mut de) = (0.0, 0.0);
+    for h in te {
+        let (s, c) = (TAU * h.order * u + h.phase).sin_cos();
+        e += h.amplitude * c;
+        de -= h.amplitude * h.order * TAU * s;
+    }
+    [e, de]
 }
 
 /// The model as an ODE system in one mode, on one smooth interval of one mesh period.
@@ -345,16 +360,11 @@ impl<'a, F> GearModel<'a, F> {
         self.period
     }
 
-    /// e and de/dτ at phase u.
+    /// e and de/dτ at phase u, on smooth interval `interval` (tabulated with the mesh).
     #[inline]
-    pub fn transmission_error(&self, u: f64) -> (f64, f64) {
-        let (mut e, mut de) = (0.0, 0.0);
-        for h in &self.params.te {
-            let (s, c) = trig::sin_cos(TAU * h.order * u + h.phase);
-            e += h.amplitude * c;
-            de -= h.amplitude * h.order * self.omega * s;
-        }
-        (e, de)
+    pub fn transmission_error(&self, interval: usize, u: f64) -> (f64, f64) {
+        let [e, de_du] = self.mesh.eval_on(interval, self.period_index, u).te;
+        (e, de_du * self.omega / TAU)
     }
 
     /// δ, δ', the mesh force and the friction quantities at local time τ.
@@ -364,7 +374,9 @@ impl<'a, F> GearModel<'a, F> {
         F: Form<N>,
     {
         let u = tau / self.period;
-        let (e, de) = self.transmission_error(u);
+        let interval = if self.blind { self.mesh.interval_of(u) } else { self.interval };
+        let ms = self.mesh.eval_on(interval, self.period_index, u);
+        let (e, de) = (ms.te[0], ms.te[1] * self.omega / TAU);
         let mut delta = -e;
         let mut ddelta = -de;
         for i in 0..N {
@@ -372,11 +384,7 @@ impl<'a, F> GearModel<'a, F> {
             ddelta += F::DDELTA[i] * y[i];
         }
         let b = self.params.half_backlash;
-        let (mode, interval) = if self.blind {
-            (Mode::from_delta(delta, b), self.mesh.interval_of(u))
-        } else {
-            (self.mode, self.interval)
-        };
+        let mode = if self.blind { Mode::from_delta(delta, b) } else { self.mode };
         let (gap, sigma) = match mode {
             Mode::Drive => (delta - b, 1.0),
             Mode::Back => (delta + b, -1.0),
@@ -384,7 +392,7 @@ impl<'a, F> GearModel<'a, F> {
                 return Contact { delta, ddelta, te_rate: de, ..Contact::default() };
             }
         };
-        let MeshState { kappa, arms } = self.mesh.eval_on(interval, self.period_index, u);
+        let MeshState { kappa, arms, .. } = ms;
         let force = kappa * gap + self.params.mesh_damping * ddelta;
         Contact { delta, ddelta, force, kappa, gap, sigma, arms, te_rate: de }
     }

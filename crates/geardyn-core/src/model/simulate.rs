@@ -384,14 +384,16 @@ where
     /// δ on the dense output of the last step.
     #[inline]
     fn delta_at(&self, t: f64) -> f64 {
-        let e = self.model.transmission_error(t / self.model.period()).0;
+        let u = t / self.model.period();
+        let iv = if self.model.blind { self.model.mesh.interval_of(u) } else { self.model.interval };
+        let e = self.model.transmission_error(iv, u).0;
         self.st.dense_dot(t, &F::DELTA) - e
     }
 
     /// δ' at an end of the last step (exact state there).
     #[inline]
     fn ddelta_of(&self, t: f64, y: &[f64; N]) -> f64 {
-        let de = self.model.transmission_error(t / self.model.period()).1;
+        let de = self.model.transmission_error(self.model.interval, t / self.model.period()).1;
         F::DDELTA.iter().zip(y).map(|(w, v)| w * v).sum::<f64>() - de
     }
 

@@ -1,0 +1,181 @@
+"""`geardyn calibrate`: search the values the paper does not print for those that best
+reproduce what it reports (`geardyn/data/paper_reported_results.md`).
+
+Unknowns (log-uniform ranges): the pinion load torque T1, the transmission-error amplitude e
+and the mesh damping ratio ζ_m. (The backlash b only sets the length scale: the dimensionless
+system depends on W/(k̄b) and e/b. E, ν and the bores fix k̄, hence ω_n and the Ω scale, and
+are kept at the documented defaults; the mean-stiffness mismatch is reported, not fitted.)
+
+Objective (smaller is better), from a fast up-sweep of Ω over [0.95, 1.0] on the real model:
+
+    J = (1 − S) + (|d_P1 − 0.168| + |d_P2 − 0.585| + |d_chaos − 0.681|) / 3
+
+S is the mean agreement of the motion class with the paper's sequence at each Ω (1 for a
+class the paper reports there; 0.5 for another periodic class or the wrong kind of aperiodic
+motion; 0 otherwise); d_P1, d_P2 the disengagement ratios at Ω = 0.950 and 0.967 (the paper's
+P-1 and P-2 examples), d_chaos the mean over the paper's chaotic range. The search is a seeded
+Latin hypercube followed by a seeded evolution strategy around the best points: deterministic
+for a given seed and budget, and resumable from its evaluation log.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from geardyn.system import GearBearingSystem
+
+UNKNOWNS = {  # name: (low, high), searched in log space
+    "load_torque": (1.0, 80.0),
+    "te_amplitude": (0.2e-6, 15e-6),
+    "mesh_damping_ratio": (0.01, 0.15),
+}
+
+#: The paper's motion sequence over Ω (Sect. 3.2, Fig. 6a): (start, end, accepted classes).
+PAPER_SEQUENCE = [
+    (0.950, 0.956, {"P-1"}),
+    (0.956, 0.965, {"P-1", "P-2"}),  # "period doubling and inverse period doubling"
+    (0.965, 0.969, {"P-2"}),
+    (0.969, 0.972, {"P-2", "P-4"}),  # P-2 → P-4 inside this interval
+    (0.972, 0.976, {"P-4", "P-8"}),  # P-4 → P-8
+    (0.976, 0.979, {"quasi-periodic"}),
+    (0.979, 0.986, {"chaotic"}),
+    (0.986, 0.989, {"P-4"}),
+    (0.989, 1.0001, {"chaotic"}),
+]
+TARGETS = {"d_p1": (0.950, 0.168), "d_p2": (0.967, 0.585), "d_chaos": (None, 0.681)}
+
+
+def paper_classes(omega: float) -> set[str]:
+    for a, b, classes in PAPER_SEQUENCE:
+        if a <= omega < b:
+            return classes
+    return set()
+
+
+def agreement(omega: float, motion: str) -> float:
+    want = paper_classes(omega)
+    if motion in want:
+        return 1.0
+    periodic = motion.startswith("P-")
+    if periodic and any(w.startswith("P-") for w in want):
+        return 0.5
+    if not periodic and motion != "unresolved" and want & {"quasi-periodic", "chaotic"}:
+        return 0.5
+    return 0.0
+
+
+@dataclass(frozen=True)
+class Settings:
+    seed: int = 2026
+    budget: int = 160
+    initial: int = 64
+    points: int = 51
+    transient: int = 300
+    record: int = 64
+    rtol: float = 1e-7
+
+
+def objective(system: GearBearingSystem, s: Settings, threads: int | None = None) -> dict:
+    """J and its parts for one candidate (see the module docstring)."""
+    from geardyn.sweep import bifurcation
+
+    grid = np.round(np.linspace(0.95, 1.0, s.points), 6)
+    ds = bifurcation(system, grid, transient=s.transient, record=s.record, lyapunov_periods=0,
+                     chain_length=len(grid), rtol=s.rtol, atol=s.rtol * 1e-2, threads=threads)
+    motion = ds.motion.sel(direction="up").values
+    ratio = ds.disengagement_ratio.sel(direction="up").values
+    score = float(np.mean([agreement(w, m) for w, m in zip(grid, motion)]))
+    chaos = np.array([("chaotic" in paper_classes(w)) for w in grid])
+    d = {"d_p1": float(np.interp(0.950, grid, ratio)), "d_p2": float(np.interp(0.967, grid, ratio)),
+         "d_chaos": float(np.nanmean(ratio[chaos]))}
+    misfit = sum(abs(d[k] - TARGETS[k][1]) for k in d) / len(d)
+    j = (1.0 - score) + misfit if np.isfinite(misfit) else 2.0 + (1.0 - score)
+    return {"objective": float(j), "sequence_score": score, **d,
+            "motion": [str(m) for m in motion]}
+
+
+def _to_unit(params: dict) -> np.ndarray:
+    return np.array([(math.log(params[k]) - math.log(lo)) / (math.log(hi) - math.log(lo))
+                     for k, (lo, hi) in UNKNOWNS.items()])
+
+
+def _from_unit(x: np.ndarray) -> dict:
+    return {k: float(math.exp(math.log(lo) + float(np.clip(v, 0, 1)) * (math.log(hi) - math.log(lo))))
+            for v, (k, (lo, hi)) in zip(x, UNKNOWNS.items())}
+
+
+def _candidate(i: int, s: Settings, history: list[dict]) -> dict:
+    """The i-th candidate: Latin hypercube first, then mutations of the best so far. A pure
+    function of (seed, i, the evaluated history), hence reproducible and resumable."""
+    rng = np.random.default_rng([s.seed, i])
+    dim = len(UNKNOWNS)
+    if i < s.initial:
+        strata = np.random.default_rng(s.seed).permuted(np.tile(np.arange(s.initial), (dim, 1)), axis=1)
+        return _from_unit((strata[:, i] + rng.random(dim)) / s.initial)
+    ranked = sorted(history, key=lambda h: h["objective"])
+    parent = ranked[int(rng.integers(0, min(4, len(ranked))))]
+    progress = (i - s.initial) / max(1, s.budget - s.initial)
+    sigma = 0.12 * (1 - progress) + 0.01
+    return _from_unit(_to_unit(parent["params"]) + sigma * rng.standard_normal(dim))
+
+
+def calibrate(base: GearBearingSystem, settings: Settings = Settings(), log: str | Path | None = None,
+              threads: int | None = None, progress=None) -> dict:
+    """Run (or resume, from `log`) the search; returns the best candidate and the history."""
+    history: list[dict] = []
+    log = Path(log) if log else None
+    if log and log.is_file():
+        for line in log.read_text().splitlines():
+            rec = json.loads(line)
+            if rec.get("settings") == settings.__dict__:
+                history.append(rec)
+        history.sort(key=lambda h: h["index"])
+        history = [h for k, h in enumerate(history) if h["index"] == k]  # a clean prefix
+    t0 = time.perf_counter()
+    for i in range(len(history), settings.budget):
+        params = _candidate(i, settings, history)
+        system = base.with_(**params)
+        rec = {"index": i, "params": params, **objective(system, settings, threads), "settings": settings.__dict__}
+        history.append(rec)
+        if log:
+            log.parent.mkdir(parents=True, exist_ok=True)
+            with log.open("a") as fh:
+                fh.write(json.dumps(rec) + "\n")
+        if progress:
+            progress(i + 1, settings.budget, min(h["objective"] for h in history))
+    best = min(history, key=lambda h: h["objective"])
+    return {"best": best, "evaluations": len(history), "settings": settings.__dict__,
+            "wall_time_s": time.perf_counter() - t0}
+
+
+def write_preset(path: Path, result: dict) -> None:
+    """Put the calibrated values and the search record into a preset TOML file, in place."""
+    text = path.read_text()
+    best = result["best"]
+    lines, out, in_system = text.splitlines(), [], False
+    for line in lines:
+        stripped = line.strip()
+        if stripped.startswith("["):
+            in_system = stripped == "[system]"
+        key = stripped.split("=")[0].strip() if "=" in stripped and not stripped.startswith("#") else None
+        if in_system and key in best["params"]:
+            line = f"{key} = {best['params'][key]:.6g}  # calibrated (geardyn calibrate, see [calibration])"
+        if stripped == "[calibration]":
+            break
+        out.append(line)
+    s = result["settings"]
+    out += ["", "[calibration]",
+            "# written by `geardyn calibrate --write-preset`: the values above marked calibrated",
+            f"objective = {best['objective']:.6f}",
+            f"sequence_score = {best['sequence_score']:.6f}",
+            f"d_p1 = {best['d_p1']:.6f}", f"d_p2 = {best['d_p2']:.6f}", f"d_chaos = {best['d_chaos']:.6f}",
+            f"evaluations = {result['evaluations']}", f"seed = {s['seed']}", f"budget = {s['budget']}",
+            f"initial = {s['initial']}", f"points = {s['points']}", f"transient = {s['transient']}",
+            f"record = {s['record']}", f"rtol = {s['rtol']:g}", ""]
+    path.write_text("\n".join(out))
