@@ -1,18 +1,20 @@
 """`geardyn calibrate`: search the values the paper does not print for those that best
 reproduce what it reports (`geardyn/data/paper_reported_results.md`).
 
-Unknowns (log-uniform ranges): the pinion load torque T1, the transmission-error amplitude e
-and the mesh damping ratio ζ_m. (The backlash b only sets the length scale: the dimensionless
-system depends on W/(k̄b) and e/b. E, ν and the bores fix k̄, hence ω_n and the Ω scale, and
-are kept at the documented defaults; the mean-stiffness mismatch is reported, not fitted.)
+Unknowns (log-uniform ranges): the pinion load torque T1, the transmission-error amplitude e,
+the mesh damping ratio ζ_m, and the inertias through a common radius-of-gyration factor f
+(I_i = f m_i R_i²; f = ½ is a solid disc). (The backlash b only sets the length scale: the
+dimensionless system depends on W/(k̄b) and e/b. E, ν and the bores fix k̄; they are kept at the
+documented defaults, and the mean-stiffness mismatch is reported, not fitted.)
 
 Objective (smaller is better), from a fast up-sweep of Ω over [0.95, 1.0] on the real model:
 
     J = (1 − S) + (|d_P1 − 0.168| + |d_P2 − 0.585| + |d_chaos − 0.681|) / 3
 
-S is the mean agreement of the motion class with the paper's sequence at each Ω (1 for a
-class the paper reports there; 0.5 for another periodic class or the wrong kind of aperiodic
-motion; 0 otherwise); d_P1, d_P2 the disengagement ratios at Ω = 0.950 and 0.967 (the paper's
+S is the agreement of the motion class with the paper's sequence, each of the paper's nine
+intervals weighing the same (within an interval, the mean over its Ω points of 1 for a class the
+paper reports there, 0.5 for the other kind of aperiodic motion, 0.25 for a periodic motion of
+another period, 0 otherwise); d_P1, d_P2 the disengagement ratios at Ω = 0.950 and 0.967 (the paper's
 P-1 and P-2 examples), d_chaos the mean over the paper's chaotic range. The search is a seeded
 Latin hypercube followed by a seeded evolution strategy around the best points: deterministic
 for a given seed and budget, and resumable from its evaluation log.
@@ -34,7 +36,22 @@ UNKNOWNS = {  # name: (low, high), searched in log space
     "load_torque": (1.0, 80.0),
     "te_amplitude": (0.2e-6, 15e-6),
     "mesh_damping_ratio": (0.01, 0.15),
+    "inertia_factor": (0.25, 1.0),
 }
+
+
+def apply(base: GearBearingSystem, params: dict) -> GearBearingSystem:
+    """The candidate system: the unknowns set on the base (inertia_factor → both inertias)."""
+    fields = {k: v for k, v in params.items() if k != "inertia_factor"}
+    if "inertia_factor" in params:
+        f = params["inertia_factor"]
+        for name, mass, gear in (
+            ("inertia_pinion", base.mass_pinion, "pinion"),
+            ("inertia_gear", base.mass_gear, "gear"),
+        ):
+            fields[name] = f * mass * base.pair.tooth(gear).pitch_radius ** 2
+    return base.with_(**fields)
+
 
 #: The paper's motion sequence over Ω (Sect. 3.2, Fig. 6a): (start, end, accepted classes).
 PAPER_SEQUENCE = [
@@ -64,7 +81,7 @@ def agreement(omega: float, motion: str) -> float:
         return 1.0
     periodic = motion.startswith("P-")
     if periodic and any(w.startswith("P-") for w in want):
-        return 0.5
+        return 0.25
     if not periodic and motion != "unresolved" and want & {"quasi-periodic", "chaotic"}:
         return 0.5
     return 0.0
@@ -86,28 +103,50 @@ def objective(system: GearBearingSystem, s: Settings, threads: int | None = None
     from geardyn.sweep import bifurcation
 
     grid = np.round(np.linspace(0.95, 1.0, s.points), 6)
-    ds = bifurcation(system, grid, transient=s.transient, record=s.record, lyapunov_periods=0,
-                     chain_length=len(grid), rtol=s.rtol, atol=s.rtol * 1e-2, threads=threads)
+    ds = bifurcation(
+        system,
+        grid,
+        transient=s.transient,
+        record=s.record,
+        lyapunov_periods=0,
+        chain_length=len(grid),
+        rtol=s.rtol,
+        atol=s.rtol * 1e-2,
+        threads=threads,
+    )
     motion = ds.motion.sel(direction="up").values
     ratio = ds.disengagement_ratio.sel(direction="up").values
-    score = float(np.mean([agreement(w, m) for w, m in zip(grid, motion)]))
+    per_interval = []
+    for a, b, _ in PAPER_SEQUENCE:
+        inside = (grid >= a) & (grid < b)
+        if inside.any():
+            per_interval.append(np.mean([agreement(w, m) for w, m in zip(grid[inside], motion[inside])]))
+    score = float(np.mean(per_interval))
     chaos = np.array([("chaotic" in paper_classes(w)) for w in grid])
-    d = {"d_p1": float(np.interp(0.950, grid, ratio)), "d_p2": float(np.interp(0.967, grid, ratio)),
-         "d_chaos": float(np.nanmean(ratio[chaos]))}
+    d = {
+        "d_p1": float(np.interp(0.950, grid, ratio)),
+        "d_p2": float(np.interp(0.967, grid, ratio)),
+        "d_chaos": float(np.nanmean(ratio[chaos])),
+    }
     misfit = sum(abs(d[k] - TARGETS[k][1]) for k in d) / len(d)
     j = (1.0 - score) + misfit if np.isfinite(misfit) else 2.0 + (1.0 - score)
-    return {"objective": float(j), "sequence_score": score, **d,
-            "motion": [str(m) for m in motion]}
+    return {"objective": float(j), "sequence_score": score, **d, "motion": [str(m) for m in motion]}
 
 
 def _to_unit(params: dict) -> np.ndarray:
-    return np.array([(math.log(params[k]) - math.log(lo)) / (math.log(hi) - math.log(lo))
-                     for k, (lo, hi) in UNKNOWNS.items()])
+    return np.array(
+        [
+            (math.log(params[k]) - math.log(lo)) / (math.log(hi) - math.log(lo))
+            for k, (lo, hi) in UNKNOWNS.items()
+        ]
+    )
 
 
 def _from_unit(x: np.ndarray) -> dict:
-    return {k: float(math.exp(math.log(lo) + float(np.clip(v, 0, 1)) * (math.log(hi) - math.log(lo))))
-            for v, (k, (lo, hi)) in zip(x, UNKNOWNS.items())}
+    return {
+        k: float(math.exp(math.log(lo) + float(np.clip(v, 0, 1)) * (math.log(hi) - math.log(lo))))
+        for v, (k, (lo, hi)) in zip(x, UNKNOWNS.items())
+    }
 
 
 def _candidate(i: int, s: Settings, history: list[dict]) -> dict:
@@ -125,8 +164,13 @@ def _candidate(i: int, s: Settings, history: list[dict]) -> dict:
     return _from_unit(_to_unit(parent["params"]) + sigma * rng.standard_normal(dim))
 
 
-def calibrate(base: GearBearingSystem, settings: Settings = Settings(), log: str | Path | None = None,
-              threads: int | None = None, progress=None) -> dict:
+def calibrate(
+    base: GearBearingSystem,
+    settings: Settings = Settings(),
+    log: str | Path | None = None,
+    threads: int | None = None,
+    progress=None,
+) -> dict:
     """Run (or resume, from `log`) the search; returns the best candidate and the history."""
     history: list[dict] = []
     log = Path(log) if log else None
@@ -140,8 +184,13 @@ def calibrate(base: GearBearingSystem, settings: Settings = Settings(), log: str
     t0 = time.perf_counter()
     for i in range(len(history), settings.budget):
         params = _candidate(i, settings, history)
-        system = base.with_(**params)
-        rec = {"index": i, "params": params, **objective(system, settings, threads), "settings": settings.__dict__}
+        system = apply(base, params)
+        rec = {
+            "index": i,
+            "params": params,
+            **objective(system, settings, threads),
+            "settings": settings.__dict__,
+        }
         history.append(rec)
         if log:
             log.parent.mkdir(parents=True, exist_ok=True)
@@ -150,32 +199,68 @@ def calibrate(base: GearBearingSystem, settings: Settings = Settings(), log: str
         if progress:
             progress(i + 1, settings.budget, min(h["objective"] for h in history))
     best = min(history, key=lambda h: h["objective"])
-    return {"best": best, "evaluations": len(history), "settings": settings.__dict__,
-            "wall_time_s": time.perf_counter() - t0}
+    return {
+        "best": best,
+        "evaluations": len(history),
+        "settings": settings.__dict__,
+        "wall_time_s": time.perf_counter() - t0,
+    }
 
 
 def write_preset(path: Path, result: dict) -> None:
     """Put the calibrated values and the search record into a preset TOML file, in place."""
     text = path.read_text()
-    best = result["best"]
-    lines, out, in_system = text.splitlines(), [], False
+    best = dict(result["best"])
+    best["params"] = {k: v for k, v in best["params"].items() if k != "inertia_factor"}
+    if "inertia_factor" in result["best"]["params"]:
+        sys = apply(
+            GearBearingSystem.from_config(__import__("tomllib").loads(text)), result["best"]["params"]
+        )
+        best["params"].update(inertia_pinion=sys.inertia_pinion, inertia_gear=sys.inertia_gear)
+    lines, out, in_system, seen = text.splitlines(), [], False, set()
+
+    def missing():  # calibrated keys the [system] table did not have yet
+        return [
+            f"{k} = {v:.6g}  # calibrated (geardyn calibrate, see [calibration])"
+            for k, v in best["params"].items()
+            if k not in seen
+        ]
+
     for line in lines:
         stripped = line.strip()
         if stripped.startswith("["):
+            if in_system:
+                out += missing()
+                seen |= set(best["params"])
             in_system = stripped == "[system]"
         key = stripped.split("=")[0].strip() if "=" in stripped and not stripped.startswith("#") else None
         if in_system and key in best["params"]:
             line = f"{key} = {best['params'][key]:.6g}  # calibrated (geardyn calibrate, see [calibration])"
+            seen.add(key)
         if stripped == "[calibration]":
             break
         out.append(line)
+    if in_system:
+        out += missing()
     s = result["settings"]
-    out += ["", "[calibration]",
-            "# written by `geardyn calibrate --write-preset`: the values above marked calibrated",
-            f"objective = {best['objective']:.6f}",
-            f"sequence_score = {best['sequence_score']:.6f}",
-            f"d_p1 = {best['d_p1']:.6f}", f"d_p2 = {best['d_p2']:.6f}", f"d_chaos = {best['d_chaos']:.6f}",
-            f"evaluations = {result['evaluations']}", f"seed = {s['seed']}", f"budget = {s['budget']}",
-            f"initial = {s['initial']}", f"points = {s['points']}", f"transient = {s['transient']}",
-            f"record = {s['record']}", f"rtol = {s['rtol']:g}", ""]
+    out += [
+        "",
+        "[calibration]",
+        "# written by `geardyn calibrate --write-preset`: the values above marked calibrated",
+        f"objective = {best['objective']:.6f}",
+        f"sequence_score = {best['sequence_score']:.6f}",
+        f"d_p1 = {best['d_p1']:.6f}",
+        f"d_p2 = {best['d_p2']:.6f}",
+        f"d_chaos = {best['d_chaos']:.6f}",
+        f"evaluations = {result['evaluations']}",
+        f"seed = {s['seed']}",
+        f"budget = {s['budget']}",
+        "calibrated = [" + ", ".join(f'"{k}"' for k in best["params"]) + "]",
+        f"initial = {s['initial']}",
+        f"points = {s['points']}",
+        f"transient = {s['transient']}",
+        f"record = {s['record']}",
+        f"rtol = {s['rtol']:g}",
+        "",
+    ]
     path.write_text("\n".join(out))

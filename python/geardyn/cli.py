@@ -272,5 +272,89 @@ def bifurcation(
     _report(s, as_json, lines)
 
 
+@app.command()
+def paper(
+    preset: Preset = None,
+    config: Config = None,
+    sets: Sets = None,
+    quick: Annotated[bool, typer.Option("--quick", help="reduced resolution, same code paths (CI)")] = False,
+    threads: Annotated[int | None, typer.Option(help="worker threads (default: all cores)")] = None,
+    out: Out = Path("report"),
+    as_json: Json = False,
+):
+    """Reproduce the paper: every figure and number beside the paper's, in report/index.html."""
+    from geardyn import report
+
+    conf = _resolve(preset, config, sets)
+    log = (lambda m: typer.echo(m, err=True)) if as_json else typer.echo
+    s = _run(report.build, conf, out, quick=quick, threads=threads, log=log)
+    _report(
+        s,
+        as_json,
+        [
+            f"wrote {out}/index.html, {out}/README.md and {len(s['files'])} files "
+            f"in {s['timings']['total']:.0f} s"
+        ],
+    )
+
+
+@app.command()
+def calibrate(
+    preset: Preset = None,
+    config: Config = None,
+    sets: Sets = None,
+    seed: Annotated[int, typer.Option(help="random seed of the search")] = 2026,
+    budget: Annotated[int, typer.Option(help="number of candidate evaluations")] = 320,
+    initial: Annotated[int, typer.Option(help="Latin-hypercube candidates before the local search")] = 128,
+    write_preset: Annotated[
+        bool,
+        typer.Option(
+            "--write-preset",
+            help="write the best values into the preset file (python/geardyn/presets/NAME.toml)",
+        ),
+    ] = False,
+    threads: Annotated[int | None, typer.Option(help="worker threads (default: all cores)")] = None,
+    out: Out = Path("out/calibrate"),
+    as_json: Json = False,
+):
+    """Search the unprinted parameters that best reproduce the paper's reported outcomes."""
+    from rich.progress import Progress
+
+    from geardyn import calibrate as cal
+    from geardyn.config import preset_path
+
+    conf = _resolve(preset, config, sets)
+    settings = cal.Settings(seed=seed, budget=budget, initial=min(initial, budget))
+    base = _run(cal.GearBearingSystem.from_config, conf)
+    with Progress(disable=as_json) as bar:
+        task = bar.add_task("calibrate", total=budget)
+        result = _run(
+            cal.calibrate,
+            base,
+            settings,
+            log=Path(out) / "evaluations.jsonl",
+            threads=threads,
+            progress=lambda i, n, best: bar.update(task, completed=i, description=f"best J = {best:.4f}"),
+        )
+    Path(out).mkdir(parents=True, exist_ok=True)
+    (Path(out) / "best.json").write_text(json.dumps(result, indent=2, default=float))
+    if write_preset:
+        if config is not None:
+            _fail("--write-preset writes a built-in preset: use --preset, not --config")
+        cal.write_preset(preset_path(preset or "chen2026"), result)
+    b = result["best"]
+    _report(
+        result,
+        as_json,
+        [
+            f"best objective J = {b['objective']:.4f} after {result['evaluations']} evaluations (seed {seed})",
+            *[f"  {k} = {v:.6g}" for k, v in b["params"].items()],
+            f"  sequence score {b['sequence_score']:.3f}; disengagement P-1 {b['d_p1']:.3f}, "
+            f"P-2 {b['d_p2']:.3f}, chaos {b['d_chaos']:.3f}",
+            f"log: {out}/evaluations.jsonl" + ("; preset updated" if write_preset else ""),
+        ],
+    )
+
+
 def main() -> None:  # pragma: no cover - console entry
     app()

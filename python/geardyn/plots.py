@@ -174,20 +174,26 @@ def plot_time_history(ds, cycles: float | None = 10):
     return fig
 
 
-def plot_phase_portrait(ds, section: str = "strobe", ax=None, label: str | None = None, color="k"):
+def plot_phase_portrait(
+    ds, section: str = "strobe", ax=None, label: str | None = None, color="k", separation: bool = False
+):
     """Phase portrait δ–δ̇ with Poincaré points: stroboscopic (δ, δ̇ once per mesh period) or
-    at contact loss (δ = b there, so plotted at δ = b with their δ̇)."""
+    at contact loss (δ = b there, so plotted at δ = b with their δ̇). `separation` draws the
+    separated part of the trajectory in red (the paper's Fig. 9)."""
     own = ax is None
     if own:
         fig, ax = figure(4.6, 4.0)
-    ax.plot(
-        ds.delta.values * MICRO,
-        ds.delta_dot.values,
-        color=color,
-        lw=0.5,
-        alpha=0.7,
-        label=label or "trajectory",
-    )
+    d, v = ds.delta.values * MICRO, ds.delta_dot.values
+    ax.plot(d, v, color=color, lw=0.5, alpha=0.7, label=label or "trajectory")
+    if separation:
+        sep = ds.contact_state.values == 1
+        ax.plot(
+            np.where(sep, d, np.nan),
+            np.where(sep, v, np.nan),
+            color="tab:red",
+            lw=0.9,
+            label="separated" if label in (None, "DTVMS") else None,
+        )
     if section == "strobe":
         ax.plot(
             ds.strobe_delta.values * MICRO,
@@ -302,7 +308,7 @@ def plot_bifurcation(datasets: dict, direction: str = "up", variable: str = "sec
     overlay = len(datasets) > 1
     markers = ["o", "s", "^", "D"]
     for k, (label, ds) in enumerate(datasets.items()):
-        sub = ds.sel(direction=direction)
+        sub = ds.sel(direction=direction) if "direction" in ds.dims else ds
         x = sub[pname].values
         y = sub[variable].values * (MICRO if variable == "section_delta" else 1.0)
         xx = np.broadcast_to(x[:, None], y.shape)
@@ -317,7 +323,8 @@ def plot_bifurcation(datasets: dict, direction: str = "up", variable: str = "sec
         ax2.plot(x, sub.disengagement_ratio.values * 100, lw=1.0, label=label)
     ax.set_ylabel("Poincaré section δ (µm)" if variable == "section_delta" else variable)
     section = first.attrs.get("section", "stroboscopic")
-    ax.set_title(f"Bifurcation diagram ({section} section, {direction} sweep)")
+    which = f", {direction} sweep" if "direction" in first.dims else ""
+    ax.set_title(f"Bifurcation diagram ({section} section{which})")
     ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False, markerscale=8, fontsize=8)
     ax2.set_ylabel("disengagement (%)")
     ax2.set_xlabel("dimensionless mesh frequency Ω" if pname == "omega" else pname)
