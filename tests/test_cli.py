@@ -76,28 +76,64 @@ def test_bad_input_exits_2_with_a_message(tmp_path, args, message):
 
 
 def test_response_command(tmp_path):
-    r = runner.invoke(app, ["response", "--omega", "0.97", "--transient", "20", "--periods", "10",
-                            "--out", str(tmp_path), "--json"])
+    r = runner.invoke(
+        app,
+        [
+            "response",
+            "--omega",
+            "0.97",
+            "--transient",
+            "20",
+            "--periods",
+            "10",
+            "--out",
+            str(tmp_path),
+            "--json",
+        ],
+    )
     assert r.exit_code == 0, r.output
     s = json.loads(r.stdout)
-    for name in ("response.nc", "time_history.png", "phase_portrait.png", "spectrum.png", "mesh_force.png",
-                 "poincare_contact_loss.png"):
+    for name in (
+        "response.nc",
+        "time_history.png",
+        "phase_portrait.png",
+        "spectrum.png",
+        "mesh_force.png",
+        "poincare_contact_loss.png",
+    ):
         assert (tmp_path / name).stat().st_size > 0
     ds = read_netcdf(tmp_path / "response.nc")
     assert ds.attrs["disengagement_ratio"] == pytest.approx(s["disengagement_ratio"], rel=1e-15)
 
 
 def test_disengagement_command():
-    r = runner.invoke(app, ["disengagement", "--omega", "0.97", "--periods", "200", "--transient", "20",
-                            "--json"])
+    r = runner.invoke(
+        app, ["disengagement", "--omega", "0.97", "--periods", "200", "--transient", "20", "--json"]
+    )
     assert r.exit_code == 0, r.output
     s = json.loads(r.stdout)
     assert 0 <= s["disengagement_ratio"] <= 1 and s["periods"] == 200
 
 
 def test_bifurcation_command_and_resume(tmp_path):
-    args = ["bifurcation", "--omega", "0.96:0.98:6", "--transient", "20", "--record", "16", "--lyapunov", "0",
-            "--direction", "both", "--out", str(tmp_path), "--json", "--threads", "1"]
+    args = [
+        "bifurcation",
+        "--omega",
+        "0.96:0.98:6",
+        "--transient",
+        "20",
+        "--record",
+        "16",
+        "--lyapunov",
+        "0",
+        "--direction",
+        "both",
+        "--out",
+        str(tmp_path),
+        "--json",
+        "--threads",
+        "1",
+    ]
     r = runner.invoke(app, args)
     assert r.exit_code == 0, r.output
     s = json.loads(r.stdout)

@@ -119,12 +119,13 @@ def test_up_sweep_separates_at_the_closed_form_onset(paper):
 
     from tests.test_dynamics import linear_response, static_part
 
-    sys = paper.with_(stiffness="constant", mu=0.0, load_torque=3.0, te_amplitude=2e-6)
+    sys = paper.with_(stiffness="constant", mu=0.0, load_torque=10.0, te_amplitude=2e-6)
     f = sys.dimensionless()["load"]
     # always in contact while min(δ − b) = f − |Δ̂| > 0: onset where |Δ̂(Ω)| = f
     grid = np.linspace(0.3, 1.2, 91)
     amp = np.array([abs(linear_response(sys, w)[3]) for w in grid])
     i = np.flatnonzero(amp > f)[0]
+    assert i > 0, "the grid must start below the onset"
     onset = brentq(lambda w: abs(linear_response(sys, w)[3]) - f, grid[i - 1], grid[i], xtol=1e-12)
     # start on the linear steady state at the first Ω, then continue up
     w0 = onset - 0.02

@@ -36,7 +36,7 @@ UNKNOWNS = {  # name: (low, high), searched in log space
     "load_torque": (1.0, 80.0),
     "te_amplitude": (0.2e-6, 15e-6),
     "mesh_damping_ratio": (0.01, 0.15),
-    "inertia_factor": (0.25, 1.0),
+    "inertia_factor": (0.25, 1.2),  # I ≤ m Ra² (a ring at the tip circle): f ≤ (Ra/R)² ≈ 1.22
 }
 
 
@@ -90,8 +90,8 @@ def agreement(omega: float, motion: str) -> float:
 @dataclass(frozen=True)
 class Settings:
     seed: int = 2026
-    budget: int = 160
-    initial: int = 64
+    budget: int = 480
+    initial: int = 160
     points: int = 51
     transient: int = 300
     record: int = 64
@@ -221,7 +221,7 @@ def write_preset(path: Path, result: dict) -> None:
 
     def missing():  # calibrated keys the [system] table did not have yet
         return [
-            f"{k} = {v:.6g}  # calibrated (geardyn calibrate, see [calibration])"
+            f"{k} = {v!r}  # calibrated (geardyn calibrate, see [calibration])"
             for k, v in best["params"].items()
             if k not in seen
         ]
@@ -235,7 +235,7 @@ def write_preset(path: Path, result: dict) -> None:
             in_system = stripped == "[system]"
         key = stripped.split("=")[0].strip() if "=" in stripped and not stripped.startswith("#") else None
         if in_system and key in best["params"]:
-            line = f"{key} = {best['params'][key]:.6g}  # calibrated (geardyn calibrate, see [calibration])"
+            line = f"{key} = {best['params'][key]!r}  # calibrated (geardyn calibrate, see [calibration])"
             seen.add(key)
         if stripped == "[calibration]":
             break

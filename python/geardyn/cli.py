@@ -304,8 +304,8 @@ def calibrate(
     config: Config = None,
     sets: Sets = None,
     seed: Annotated[int, typer.Option(help="random seed of the search")] = 2026,
-    budget: Annotated[int, typer.Option(help="number of candidate evaluations")] = 320,
-    initial: Annotated[int, typer.Option(help="Latin-hypercube candidates before the local search")] = 128,
+    budget: Annotated[int, typer.Option(help="number of candidate evaluations")] = 480,
+    initial: Annotated[int, typer.Option(help="Latin-hypercube candidates before the local search")] = 160,
     write_preset: Annotated[
         bool,
         typer.Option(

@@ -9,6 +9,7 @@ use geardyn_core::mesh::{
     PiecewiseStiffness, RectangularStiffness, Stiffness,
 };
 use geardyn_core::model::simulate::{simulate, Method, Options, Output, N_OBS};
+use geardyn_core::model::tangent::{with_identity, Tangent};
 use geardyn_core::model::{Bearing3, Bearing4, Form, GearModel, Harmonic, Params, System, Torsional};
 use geardyn_core::Error;
 use numpy::{PyArray1, PyArrayMethods};
@@ -185,13 +186,15 @@ pub struct PyModel {
     form: String,
 }
 
-fn sweep_form<const N: usize, F: Form<N>>(
+fn sweep_form<const N: usize, const M: usize, F: Form<N>>(
     points: &[(&System, f64)],
     y0: &[f64],
     opts: &SweepOptions,
 ) -> geardyn_core::Result<Vec<SweepValue>>
 where
+    Tangent<F>: Form<M>,
     for<'a> GearModel<'a, F>: geardyn_core::ode::OdeSystem<N>,
+    for<'a> GearModel<'a, Tangent<F>>: geardyn_core::ode::OdeSystem<M>,
 {
     let y0: [f64; N] = y0.try_into().map_err(|_| {
         Error::invalid(
@@ -199,7 +202,7 @@ where
             format!("needs {N} values for the {} form, got {}", F::NAME, y0.len()),
         )
     })?;
-    sweep::<N, F>(points, &y0, opts)
+    sweep::<N, M, F>(points, &y0, opts)
 }
 
 fn sweep_options_from(d: &Bound<'_, PyDict>) -> PyResult<SweepOptions> {
@@ -313,9 +316,9 @@ pub fn sweep_points<'py>(
             let points: Vec<(&System, f64)> =
                 models.iter().map(|m| &m.get().system).zip(omegas.iter().copied()).collect();
             match form.as_str() {
-                "torsional" => sweep_form::<2, Torsional>(&points, &initial_state, &opts),
-                "bearing3" => sweep_form::<6, Bearing3>(&points, &initial_state, &opts),
-                _ => sweep_form::<8, Bearing4>(&points, &initial_state, &opts),
+                "torsional" => sweep_form::<2, 6, Torsional>(&points, &initial_state, &opts),
+                "bearing3" => sweep_form::<6, 42, Bearing3>(&points, &initial_state, &opts),
+                _ => sweep_form::<8, 72, Bearing4>(&points, &initial_state, &opts),
             }
         })
         .map_err(to_py)?;
@@ -337,7 +340,63 @@ pub fn classify_section(
     (m.code(), lf)
 }
 
+/// A tangent run: the state is [y, Φ] with Φ(0) = I; returns the output of the augmented form.
+fn run_tangent<const N: usize, const M: usize, F: Form<N>>(
+    system: &System,
+    omega: f64,
+    y0: &[f64],
+    opts: &Options,
+) -> geardyn_core::Result<Output>
+where
+    Tangent<F>: Form<M>,
+    for<'a> GearModel<'a, Tangent<F>>: geardyn_core::ode::OdeSystem<M>,
+{
+    let y: [f64; N] = y0.try_into().map_err(|_| {
+        Error::invalid(
+            "initial_state",
+            format!("needs {N} values for the {} form, got {}", F::NAME, y0.len()),
+        )
+    })?;
+    let z: [f64; M] = with_identity::<N, M>(&y);
+    let mut model = GearModel::<Tangent<F>>::new(system, omega)?;
+    simulate(&mut model, &z, opts)
+}
+
+fn lyapunov_form<const N: usize, const M: usize, F: Form<N>>(
+    system: &System,
+    omega: f64,
+    y0: &[f64],
+    burn_in: u64,
+    periods: u64,
+    opts: &Options,
+) -> geardyn_core::Result<(Vec<f64>, f64)>
+where
+    Tangent<F>: Form<M>,
+    for<'a> GearModel<'a, F>: geardyn_core::ode::OdeSystem<N>,
+    for<'a> GearModel<'a, Tangent<F>>: geardyn_core::ode::OdeSystem<M>,
+{
+    use geardyn_core::analysis::lyapunov::{largest_two_trajectory, spectrum};
+    let y: [f64; N] = y0.try_into().map_err(|_| {
+        Error::invalid(
+            "initial_state",
+            format!("needs {N} values for the {} form, got {}", F::NAME, y0.len()),
+        )
+    })?;
+    let sp = spectrum::<N, M, F>(system, omega, &y, opts.start_period, burn_in, periods, opts)?;
+    let two =
+        largest_two_trajectory::<N, F>(system, omega, &y, opts.start_period, burn_in + periods, 1e-7, opts)?;
+    Ok((sp, two))
+}
+
 impl PyModel {
+    pub fn run_tangent(&self, omega: f64, y0: &[f64], opts: &Options) -> geardyn_core::Result<Output> {
+        match self.form.as_str() {
+            "torsional" => run_tangent::<2, 6, Torsional>(&self.system, omega, y0, opts),
+            "bearing3" => run_tangent::<6, 42, Bearing3>(&self.system, omega, y0, opts),
+            _ => run_tangent::<8, 72, Bearing4>(&self.system, omega, y0, opts),
+        }
+    }
+
     pub fn run(&self, omega: f64, y0: &[f64], opts: &Options) -> geardyn_core::Result<Output> {
         match self.form.as_str() {
             "torsional" => run_form::<2, Torsional>(&self.system, omega, y0, opts),
@@ -379,6 +438,35 @@ impl PyModel {
         self.state_len()
     }
 
+    /// Lyapunov spectrum (per mesh period) by the tangent flow with saltation, and the
+    /// two-trajectory estimate of the largest exponent (a cross-check).
+    fn lyapunov(
+        &self,
+        py: Python<'_>,
+        omega: f64,
+        initial_state: Vec<f64>,
+        burn_in: u64,
+        periods: u64,
+        options: &Bound<'_, PyDict>,
+    ) -> PyResult<(Vec<f64>, f64)> {
+        let opts = options_from(options)?;
+        if periods == 0 {
+            return Err(to_py(Error::invalid("periods", "must be ≥ 1")));
+        }
+        py.detach(|| match self.form.as_str() {
+            "torsional" => {
+                lyapunov_form::<2, 6, Torsional>(&self.system, omega, &initial_state, burn_in, periods, &opts)
+            }
+            "bearing3" => {
+                lyapunov_form::<6, 42, Bearing3>(&self.system, omega, &initial_state, burn_in, periods, &opts)
+            }
+            _ => {
+                lyapunov_form::<8, 72, Bearing4>(&self.system, omega, &initial_state, burn_in, periods, &opts)
+            }
+        })
+        .map_err(to_py)
+    }
+
     /// Mesh-period breakpoints (phases) the integrator lands on.
     fn breakpoints(&self) -> Vec<f64> {
         self.system.mesh.breakpoints().to_vec()
@@ -393,8 +481,17 @@ impl PyModel {
         options: &Bound<'py, PyDict>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let opts = options_from(options)?;
+        let tangent = options.get_item("tangent")?.map(|v| v.is_truthy()).transpose()?.unwrap_or(false);
         let t0 = std::time::Instant::now();
-        let out = py.detach(|| self.run(omega, &initial_state, &opts)).map_err(to_py)?;
+        let out = py
+            .detach(|| {
+                if tangent {
+                    self.run_tangent(omega, &initial_state, &opts)
+                } else {
+                    self.run(omega, &initial_state, &opts)
+                }
+            })
+            .map_err(to_py)?;
         let wall = t0.elapsed().as_secs_f64();
         output_dict(py, out, wall)
     }
@@ -426,6 +523,7 @@ pub fn output_dict<'py>(py: Python<'py>, out: Output, wall: f64) -> PyResult<Bou
     d.set_item("stats", stats)?;
     d.set_item("final_state", out.final_state)?;
     d.set_item("final_mode", out.final_mode.map(|m| m.index()))?;
+    d.set_item("min_loss_speed", out.min_loss_speed)?;
     if let Some(e) = out.energy {
         let ed = PyDict::new(py);
         for (name, v) in ["load", "te", "parametric", "bearing", "mesh", "friction"].iter().zip(e.work) {

@@ -55,3 +55,61 @@ where
     }
     Ok(sum / periods as f64)
 }
+
+/// The Lyapunov spectrum λ_1 ≥ … ≥ λ_N (per mesh period) by Benettin's method on the
+/// saltation-corrected tangent flow: each period, integrate [y, Q] with the variational
+/// equations (jumps at every contact event, see `model::tangent`), re-orthonormalise Q by
+/// modified Gram–Schmidt and accumulate ln r_ii. The first `burn_in` periods only align the
+/// basis (their stretching is not averaged), which removes the O(1/K) bias of the start.
+pub fn spectrum<const N: usize, const M: usize, F: Form<N>>(
+    system: &System,
+    omega: f64,
+    y0: &[f64; N],
+    start_period: u64,
+    burn_in: u64,
+    periods: u64,
+    sim: &Options,
+) -> Result<Vec<f64>>
+where
+    crate::model::tangent::Tangent<F>: Form<M>,
+    for<'a> GearModel<'a, crate::model::tangent::Tangent<F>>: OdeSystem<M>,
+{
+    use crate::model::tangent::{with_identity, Tangent};
+    let mut model = GearModel::<Tangent<F>>::new(system, omega)?;
+    let mut z: [f64; M] = with_identity::<N, M>(y0);
+    let mut sums = vec![0.0; N];
+    for n in 0..burn_in + periods {
+        let opts = Options {
+            transient: 0,
+            periods: 1,
+            samples_per_period: 0,
+            start_period: start_period + n,
+            record_events: false,
+            energy: false,
+            ..*sim
+        };
+        let out = simulate(&mut model, &z, &opts)?;
+        z.copy_from_slice(&out.final_state);
+        // modified Gram–Schmidt on the columns of Φ (stored column-major after the state)
+        for j in 0..N {
+            for k in 0..j {
+                let (mut dot, cj, ck) = (0.0, N + j * N, N + k * N);
+                for i in 0..N {
+                    dot += z[cj + i] * z[ck + i];
+                }
+                for i in 0..N {
+                    z[cj + i] -= dot * z[ck + i];
+                }
+            }
+            let cj = N + j * N;
+            let norm = (0..N).map(|i| z[cj + i] * z[cj + i]).sum::<f64>().sqrt().max(1e-300);
+            for i in 0..N {
+                z[cj + i] /= norm;
+            }
+            if n >= burn_in {
+                sums[j] += norm.ln();
+            }
+        }
+    }
+    Ok(sums.into_iter().map(|s| s / periods as f64).collect())
+}

@@ -8,9 +8,10 @@
 //! inputs, never on the thread count: results are bit-identical with any number of threads.
 
 use super::classify::{classify, ClassifyOptions, Motion};
-use super::lyapunov::largest_two_trajectory;
+use super::lyapunov::spectrum;
 use crate::error::{Error, Result};
 use crate::model::simulate::{simulate, EventKind, Options, N_OBS};
+use crate::model::tangent::Tangent;
 use crate::model::{Form, GearModel, System};
 use crate::ode::{OdeSystem, Stats};
 use rayon::prelude::*;
@@ -32,7 +33,8 @@ pub struct SweepOptions {
     pub continuation: bool,
     pub chain_length: usize,
     pub warmup: usize,
-    /// Periods of the two-trajectory Lyapunov estimate for aperiodic points (0: none).
+    /// Periods of the Lyapunov estimate (saltation-corrected tangent flow, after a burn-in of
+    /// a quarter as many periods) for aperiodic points (0: none).
     pub lyapunov_periods: u64,
     pub classify: ClassifyOptions,
     /// Cap on contact-loss section points per value.
@@ -93,14 +95,16 @@ fn failed<const N: usize>(msg: String) -> SweepValue {
 }
 
 /// One point: integrate, cut the section, classify (Lyapunov exponent if aperiodic).
-pub fn sweep_point<const N: usize, F: Form<N>>(
+pub fn sweep_point<const N: usize, const M: usize, F: Form<N>>(
     system: &System,
     omega: f64,
     y0: &[f64; N],
     opts: &SweepOptions,
 ) -> Result<SweepValue>
 where
+    Tangent<F>: Form<M>,
     for<'a> GearModel<'a, F>: OdeSystem<N>,
+    for<'a> GearModel<'a, Tangent<F>>: OdeSystem<M>,
 {
     let mut model = GearModel::<F>::new(system, omega)?;
     let sim = Options {
@@ -122,15 +126,16 @@ where
     let final_state: [f64; N] = out.final_state.as_slice().try_into().expect("state length");
     if !matches!(motion, Motion::Periodic(_) | Motion::Unresolved) && opts.lyapunov_periods > 0 {
         let start = opts.sim.start_period + opts.sim.transient + opts.sim.periods;
-        lyapunov = largest_two_trajectory::<N, F>(
+        let burn_in = (opts.lyapunov_periods / 4).max(1);
+        lyapunov = spectrum::<N, M, F>(
             system,
             omega,
             &final_state,
             start,
+            burn_in,
             opts.lyapunov_periods,
-            1e-7,
             &opts.sim,
-        )?;
+        )?[0];
         motion = classify(&strobe, width, Some(lyapunov), &opts.classify).0;
     }
     let section = match opts.section {
@@ -168,13 +173,15 @@ where
 }
 
 /// Sweep the points (system, Ω); returns one value per point, in order.
-pub fn sweep<const N: usize, F: Form<N>>(
+pub fn sweep<const N: usize, const M: usize, F: Form<N>>(
     points: &[(&System, f64)],
     y0: &[f64; N],
     opts: &SweepOptions,
 ) -> Result<Vec<SweepValue>>
 where
+    Tangent<F>: Form<M>,
     for<'a> GearModel<'a, F>: OdeSystem<N>,
+    for<'a> GearModel<'a, Tangent<F>>: OdeSystem<M>,
 {
     opts.validate()?;
     let n = points.len();
@@ -195,7 +202,7 @@ where
         if opts.continuation && a > 0 {
             for &(sys, omega) in &points[a.saturating_sub(opts.warmup)..a] {
                 if let Ok(v) =
-                    sweep_point::<N, F>(sys, omega, &state, &SweepOptions { lyapunov_periods: 0, ..*opts })
+                    sweep_point::<N, M, F>(sys, omega, &state, &SweepOptions { lyapunov_periods: 0, ..*opts })
                 {
                     state.copy_from_slice(&v.final_state);
                 }
@@ -204,8 +211,8 @@ where
         let mut out = Vec::with_capacity(b - a);
         for &(sys, omega) in &points[a..b] {
             let start = if opts.continuation { state } else { *y0 };
-            let v =
-                sweep_point::<N, F>(sys, omega, &start, opts).unwrap_or_else(|e| failed::<N>(e.to_string()));
+            let v = sweep_point::<N, M, F>(sys, omega, &start, opts)
+                .unwrap_or_else(|e| failed::<N>(e.to_string()));
             if v.error.is_none() && opts.continuation {
                 state.copy_from_slice(&v.final_state);
             } else {

@@ -142,6 +142,11 @@ pub trait Form<const N: usize>: Copy + Default + Send + Sync {
     fn energy(p: &Params, y: &[f64; N]) -> f64;
     /// Power of the load and preloads, and of friction on the relative motion (see Power).
     fn external_powers(p: &Params, y: &[f64; N], c: &Contact) -> (f64, f64, f64);
+    /// Jump of the carried tangent vectors at a contact event (saltation); forms without
+    /// tangent vectors do nothing. `f_minus`/`f_plus`: the RHS just before/after the switch,
+    /// `ddelta`: dδ/dτ there (the event function's rate along the old flow).
+    #[inline]
+    fn apply_saltation(_y: &mut [f64; N], _f_minus: &[f64; N], _f_plus: &[f64; N], _ddelta: f64) {}
 }
 
 /// Powers at one instant (dimensionless, per m_e): d(energy)/dτ = load + te + parametric −
@@ -405,6 +410,8 @@ impl<const N: usize, F: Form<N>> OdeSystem<N> for GearModel<'_, F> {
         F::accelerations(self.params, y, &c, dy);
     }
 }
+
+pub mod tangent;
 
 #[cfg(test)]
 mod tests;

@@ -10,7 +10,7 @@
 
 use super::{Contact, Form, GearModel, Mode, Power};
 use crate::error::{Error, Result};
-use crate::ode::{first_crossing, time_tol, Dopri5, Limits, Rk4, Stats, Stepper, Tolerances};
+use crate::ode::{first_crossing, time_tol, Dopri5, Limits, OdeSystem, Rk4, Stats, Stepper, Tolerances};
 
 /// Contact events, as logged.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -192,6 +192,8 @@ pub struct Output {
     pub final_state: Vec<f64>,
     pub final_mode: Option<Mode>,
     pub energy: Option<Energy>,
+    /// Smallest |δ'| at a contact loss (∞ if none): → 0 announces a grazing bifurcation.
+    pub min_loss_speed: f64,
 }
 
 impl Output {
@@ -287,7 +289,7 @@ where
         }
         phases.push(1.0);
         is_break.push(true);
-        let out = Output { n_state: N, ..Output::default() };
+        let out = Output { n_state: N, min_loss_speed: f64::INFINITY, ..Output::default() };
         Self {
             model,
             st,
@@ -583,7 +585,17 @@ where
         if self.recording {
             self.log_event(t_ev, kind, &y);
         }
+        let ddelta = self.contact(t_ev, &y).ddelta;
+        if kind == EventKind::ContactLoss {
+            self.out.min_loss_speed = self.out.min_loss_speed.min(ddelta.abs());
+        }
+        let mut y = y;
+        let mut f_minus = [0.0; N];
+        self.model.rhs(t_ev, &y, &mut f_minus);
         self.model.mode = to;
+        let mut f_plus = [0.0; N];
+        self.model.rhs(t_ev, &y, &mut f_plus);
+        F::apply_saltation(&mut y, &f_minus, &f_plus, ddelta);
         self.st.reset(&*self.model, t_ev, &y);
         Ok(())
     }
