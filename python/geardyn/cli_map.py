@@ -76,7 +76,11 @@ def run_map(
                 ) from None
             if workers is not None:
                 cluster = LocalCluster(
-                    n_workers=workers, threads_per_worker=1, processes=True, silence_logs=logging.ERROR
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=":0",
+                    silence_logs=logging.ERROR,
                 )
                 client = Client(cluster)
             else:

@@ -335,7 +335,7 @@ def _run(plan: MapPlan, fixed: tuple[tuple[str, float], ...], a: int, b: int, th
         models, omegas, y0.tolist(), {**opts, "threads": threads, "chains": (a // length, -(-b // length))}
     )
     count = raw["section_count"].astype(np.int64)
-    delta = raw["section"][:, :, 0] if raw["section"].ndim == 3 else np.empty((b - a, 0))
+    delta = raw["section"][:, :, 0]  # δ/b_c on the stroboscopic section, NaN-padded
     has = np.arange(delta.shape[1])[None, :] < count[:, None]
     some = count > 0
     dmax = np.where(some, np.max(np.where(has, delta, -np.inf), axis=1, initial=-np.inf), np.nan)
@@ -387,6 +387,7 @@ def compute_chunk(plan: MapPlan, chunk: int, threads: int = 1) -> dict:
         "errors": errors,
         "wall_time_s": time.perf_counter() - t0,
         "worker": f"{socket.gethostname()}:{os.getpid()}",
+        "version": _core.__version__,
     }
 
 
@@ -415,7 +416,7 @@ def _template(plan: MapPlan, attrs: dict, lazy: bool):
     }
     data[MARKER] = (
         ("chunk",),
-        full((plan.n_chunks,), np.nan, "float64", (1,)),
+        full((plan.n_chunks,), np.nan, "float64", (min(plan.n_chunks, 1024),)),
         {"units": "s", "long_name": "core wall time of each chunk on one worker thread (NaN: not done)"},
     )
     return xr.Dataset(data, coords=coords, attrs=attrs)
@@ -498,9 +499,11 @@ class _ZarrSink:
         return {int(i) for i in np.flatnonzero(np.isfinite(self.marker[:]))}
 
     def write(self, chunk: int, sl: tuple[slice, ...], result: dict) -> None:
+        # zarr's local store replaces each chunk file atomically; the marker goes last, so a
+        # chunk counts as done only once all its data is on disk
         for k, v in result["data"].items():
             self.arrays[k][sl] = v
-        self.marker[chunk] = result["wall_time_s"]  # last: the chunk counts as done only now
+        self.marker[chunk] = result["wall_time_s"]
 
 
 def _with_motion(ds):
@@ -641,6 +644,11 @@ def _drive(plan, runner, sink, todo, retries, progress, done_before) -> tuple[li
                 launch(chunk)
                 continue
             del pending[chunk]
+            if res["version"] != _core.__version__:  # never mix results of two versions in a map
+                raise RuntimeError(
+                    f"worker {res['worker']} runs geardyn {res['version']}, this process "
+                    f"{_core.__version__}: install the same geardyn on every worker"
+                )
             sl = plan.chunk_slices(chunk)
             sink.write(chunk, sl, res)
             computed.append(chunk)

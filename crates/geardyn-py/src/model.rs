@@ -345,6 +345,7 @@ fn run_tangent<const N: usize, const M: usize, F: Form<N>>(
     system: &System,
     omega: f64,
     y0: &[f64],
+    phi0: Option<&[f64]>,
     opts: &Options,
 ) -> geardyn_core::Result<Output>
 where
@@ -357,7 +358,16 @@ where
             format!("needs {N} values for the {} form, got {}", F::NAME, y0.len()),
         )
     })?;
-    let z: [f64; M] = with_identity::<N, M>(&y);
+    let mut z: [f64; M] = with_identity::<N, M>(&y);
+    if let Some(phi) = phi0 {
+        if phi.len() != N * N {
+            return Err(Error::invalid(
+                "tangent_initial",
+                format!("needs {} values (N×N, column-major)", N * N),
+            ));
+        }
+        z[N..].copy_from_slice(phi);
+    }
     let mut model = GearModel::<Tangent<F>>::new(system, omega)?;
     simulate(&mut model, &z, opts)
 }
@@ -389,11 +399,17 @@ where
 }
 
 impl PyModel {
-    pub fn run_tangent(&self, omega: f64, y0: &[f64], opts: &Options) -> geardyn_core::Result<Output> {
+    pub fn run_tangent(
+        &self,
+        omega: f64,
+        y0: &[f64],
+        phi0: Option<&[f64]>,
+        opts: &Options,
+    ) -> geardyn_core::Result<Output> {
         match self.form.as_str() {
-            "torsional" => run_tangent::<2, 6, Torsional>(&self.system, omega, y0, opts),
-            "bearing3" => run_tangent::<6, 42, Bearing3>(&self.system, omega, y0, opts),
-            _ => run_tangent::<8, 72, Bearing4>(&self.system, omega, y0, opts),
+            "torsional" => run_tangent::<2, 6, Torsional>(&self.system, omega, y0, phi0, opts),
+            "bearing3" => run_tangent::<6, 42, Bearing3>(&self.system, omega, y0, phi0, opts),
+            _ => run_tangent::<8, 72, Bearing4>(&self.system, omega, y0, phi0, opts),
         }
     }
 
@@ -482,11 +498,12 @@ impl PyModel {
     ) -> PyResult<Bound<'py, PyDict>> {
         let opts = options_from(options)?;
         let tangent = options.get_item("tangent")?.map(|v| v.is_truthy()).transpose()?.unwrap_or(false);
+        let phi0: Option<Vec<f64>> = options.get_item("tangent_initial")?.map(|v| v.extract()).transpose()?;
         let t0 = std::time::Instant::now();
         let out = py
             .detach(|| {
                 if tangent {
-                    self.run_tangent(omega, &initial_state, &opts)
+                    self.run_tangent(omega, &initial_state, phi0.as_deref(), &opts)
                 } else {
                     self.run(omega, &initial_state, &opts)
                 }

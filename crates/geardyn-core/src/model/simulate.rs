@@ -316,6 +316,10 @@ where
         let period = self.model.period();
         let blind = self.model.blind;
         let b = self.model.params.half_backlash;
+        // The initial mode from the state, evaluated on the first interval of the first period
+        // (a reused model still holds the interval where its last run ended).
+        self.model.period_index = self.opts.start_period;
+        self.model.interval = self.model.mesh.interval_of(0.0);
         {
             let c = self.contact(0.0, y0);
             self.model.mode = Mode::from_delta(c.delta, b);

@@ -310,3 +310,122 @@ fn divergence_is_an_error_not_a_nan() {
         other => panic!("expected divergence, got {other:?}"),
     }
 }
+
+/// The tangent flow is linear in the carried vectors: a run from [y, Q] gives M·Q, with M the
+/// run from [y, I] — through impacts and saltations.
+#[test]
+fn tangent_flow_is_linear_in_the_initial_vectors() {
+    use super::tangent::{with_identity, Tangent};
+    let mut p = params(0.1, 0.1, 0.2);
+    p.mu = 0.1;
+    p.arm_coef = [48.0, 3.0];
+    let pairs = crate::mesh::equal_share_pairs(1.6456, 0.8737).unwrap();
+    let fric = crate::mesh::FrictionGeometry::new(pairs, 0.0013, 0.0059, 0.0229).unwrap();
+    let rect = RectangularStiffness::new(1.2, 0.8, 0.6456).unwrap();
+    let sys = System::new(p, Mesh::new(Stiffness::Rectangular(rect), Some(fric)).unwrap()).unwrap();
+    let y = [0.0, 0.0, 1.2, 0.0, 0.0, 0.0];
+    let opts = Options { periods: 2, method: tight(), ..Options::default() };
+    let mut m = GearModel::<Tangent<Bearing3>>::new(&sys, 0.95).unwrap();
+    let z0: [f64; 42] = with_identity::<6, 42>(&y);
+    let out = simulate(&mut m, &z0, &opts).unwrap();
+    assert!(out.event_counts[0] > 0);
+    let mono = &out.final_state[6..];
+    // a non-trivial start: Q with columns mixing the unit vectors
+    let mut z1 = z0;
+    for j in 0..6 {
+        for i in 0..6 {
+            z1[6 + j * 6 + i] = ((i * 7 + j * 3) % 5) as f64 * 0.3 - 0.5;
+        }
+    }
+    let out1 = simulate(&mut m, &z1, &opts).unwrap();
+    for j in 0..6 {
+        for i in 0..6 {
+            let expect: f64 = (0..6).map(|k| mono[k * 6 + i] * z1[6 + j * 6 + k]).sum();
+            let got = out1.final_state[6 + j * 6 + i];
+            assert!((got - expect).abs() < 1e-8 * (1.0 + expect.abs()), "({i},{j}): {got} vs {expect}");
+        }
+    }
+}
+
+#[test]
+fn spectrum_matches_manual_qr() {
+    use super::tangent::{with_identity, Tangent};
+    let mut p = params(0.1, 0.1, 0.2);
+    p.mu = 0.1;
+    p.arm_coef = [48.0, 3.0];
+    let pairs = crate::mesh::equal_share_pairs(1.6456, 0.8737).unwrap();
+    let fric = crate::mesh::FrictionGeometry::new(pairs, 0.0013, 0.0059, 0.0229).unwrap();
+    let rect = RectangularStiffness::new(1.2, 0.8, 0.6456).unwrap();
+    let sys = System::new(p, Mesh::new(Stiffness::Rectangular(rect), Some(fric)).unwrap()).unwrap();
+    let y0 = [0.0, 0.0, 1.2, 0.0, 0.0, 0.0];
+    let opts = Options { method: tight(), ..Options::default() };
+    let sp = crate::analysis::lyapunov::spectrum::<6, 42, Bearing3>(&sys, 0.95, &y0, 0, 0, 2, &opts).unwrap();
+    // manual: two periods from identity each, QR by Gram–Schmidt of M2·Q1
+    let mut m = GearModel::<Tangent<Bearing3>>::new(&sys, 0.95).unwrap();
+    let one = |m: &mut GearModel<Tangent<Bearing3>>, y: &[f64; 6], n: u64| {
+        let z: [f64; 42] = with_identity::<6, 42>(y);
+        let o = Options { periods: 1, start_period: n, ..opts };
+        simulate(m, &z, &o).unwrap().final_state
+    };
+    let gs = |a: &mut [[f64; 6]; 6]| -> [f64; 6] {
+        let mut r = [0.0; 6];
+        for j in 0..6 {
+            for k in 0..j {
+                let d: f64 = (0..6).map(|i| a[j][i] * a[k][i]).sum();
+                for i in 0..6 {
+                    a[j][i] -= d * a[k][i];
+                }
+            }
+            let nrm = (0..6).map(|i| a[j][i] * a[j][i]).sum::<f64>().sqrt();
+            for i in 0..6 {
+                a[j][i] /= nrm;
+            }
+            r[j] = nrm.ln();
+        }
+        r
+    };
+    let f1 = one(&mut m, &y0, 0);
+    let mut q = [[0.0; 6]; 6];
+    for j in 0..6 {
+        for i in 0..6 {
+            q[j][i] = f1[6 + j * 6 + i];
+        }
+    }
+    let r1 = gs(&mut q);
+    let y1: [f64; 6] = f1[..6].try_into().unwrap();
+    let f2 = one(&mut m, &y1, 1);
+    let mut a = [[0.0; 6]; 6];
+    for j in 0..6 {
+        for i in 0..6 {
+            a[j][i] = (0..6).map(|k| f2[6 + k * 6 + i] * q[j][k]).sum();
+        }
+    }
+    let r2 = gs(&mut a);
+    for j in 0..6 {
+        let manual = 0.5 * (r1[j] + r2[j]);
+        assert!((sp[j] - manual).abs() < 1e-8, "{j}: {} vs {manual}", sp[j]);
+    }
+}
+
+/// A model reused for a second run starts from the right interval and mode (regression: the
+/// initial mode was classified on the interval where the previous run ended, with its
+/// transmission-error table extrapolated to u = 0).
+#[test]
+fn reused_model_gives_the_same_run() {
+    let p = params(0.1, 0.1, 0.3);
+    let rect = RectangularStiffness::new(1.2, 0.8, 0.6456).unwrap();
+    let sys = System::new(p, Mesh::new(Stiffness::Rectangular(rect), None).unwrap()).unwrap();
+    let opts = Options { periods: 3, method: tight(), ..Options::default() };
+    let opts = Options { record_events: true, ..opts };
+    // states on the drive side, in the gap and on the back side at u = 0 (e(0) = 0.3)
+    for x in [1.301, 0.3, -0.701] {
+        let y0 = [0.0, 0.0, x, 0.0, 0.0, 0.0];
+        let mut fresh = GearModel::<Bearing3>::new(&sys, 0.95).unwrap();
+        let a = simulate(&mut fresh, &y0, &opts).unwrap();
+        let mut reused = GearModel::<Bearing3>::new(&sys, 0.95).unwrap();
+        simulate(&mut reused, &[0.0, 0.0, 2.0, 0.0, 0.0, 0.0], &opts).unwrap();
+        let b = simulate(&mut reused, &y0, &opts).unwrap();
+        assert_eq!(a.final_state, b.final_state, "x = {x}");
+        assert_eq!(a.event_time, b.event_time, "x = {x}");
+    }
+}

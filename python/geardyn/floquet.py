@@ -1,0 +1,353 @@
+"""Periodic orbits, their Floquet multipliers and continuation, and Lyapunov spectra — all on
+the saltation-corrected tangent flow integrated by the core (crates/geardyn-core/src/model/
+tangent.rs): the monodromy matrix is exact through every impact and stiffness jump.
+
+* `periodic_orbit`: Newton shooting on the n-period stroboscopic map x = Pⁿ(x);
+* `continue_orbit`: pseudo-arclength continuation in Ω through folds, with detection and
+  refinement of period doubling (multiplier through −1), fold (+1) and Neimark–Sacker (complex
+  pair through the unit circle), grazing detection, and branch switching at period doubling;
+* `lyapunov`: Benettin/QR Lyapunov spectrum (per mesh period).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from geardyn.simulate import initial_state_of
+from geardyn.system import STATE_NAMES, GearBearingSystem
+
+TIGHT = {"method": "dopri5", "rtol": 1e-11, "atol": 1e-13}
+
+
+def _check_system(system):
+    if not isinstance(system, GearBearingSystem):
+        raise TypeError(f"system must be a GearBearingSystem, got {type(system).__name__}")
+
+
+def _check_omega(omega):
+    if isinstance(omega, bool) or not isinstance(omega, int | float | np.floating) or not (
+            math.isfinite(omega) and 0 < omega <= 1000):
+        raise ValueError(f"omega must be a number in (0, 1000], got {omega!r}")
+    return float(omega)
+
+
+def flow(system: GearBearingSystem, omega: float, x, periods: int = 1, *, tol=TIGHT, start_period: int = 0):
+    """Pⁿ(x) and its Jacobian (monodromy over n periods) from the tangent flow, plus the run's
+    record (events, smallest |δ̇| at contact loss)."""
+    n = len(STATE_NAMES[system.form])
+    opts = {**tol, "transient": 0, "periods": int(periods), "samples_per_period": 0, "record_events": True,
+            "tangent": True, "start_period": int(start_period)}
+    raw = system.core.simulate(float(omega), [float(v) for v in x], opts)
+    z = np.asarray(raw["final_state"])
+    return z[:n], z[n:].reshape(n, n).T, raw  # Φ is stored column-major
+
+
+@dataclass
+class PeriodicOrbit:
+    """A periodic orbit of the stroboscopic map (period n mesh periods) and its stability."""
+
+    omega: float
+    period: int
+    state: np.ndarray  # on the section (start of a mesh period), dimensionless
+    monodromy: np.ndarray
+    multipliers: np.ndarray  # Floquet multipliers, largest modulus first
+    residual: float
+    iterations: int
+    impacts: dict  # events per kind over one orbit period
+    min_loss_speed: float  # smallest |δ̇| (dimensionless) at a contact loss: → 0 at grazing
+
+    @property
+    def stable(self) -> bool:
+        return bool(np.max(np.abs(self.multipliers)) < 1.0)
+
+    @property
+    def largest_lyapunov(self) -> float:
+        """ln|μ_max| / n: the largest Lyapunov exponent per mesh period of this orbit."""
+        return float(np.log(np.max(np.abs(self.multipliers))) / self.period)
+
+    def summary(self) -> dict:
+        return {"omega": self.omega, "period": self.period, "stable": self.stable,
+                "multipliers_abs": np.abs(self.multipliers).tolist(),
+                "multipliers_real": self.multipliers.real.tolist(), "multipliers_imag": self.multipliers.imag.tolist(),
+                "largest_lyapunov_per_period": self.largest_lyapunov, "residual": self.residual,
+                "iterations": self.iterations, "impacts": self.impacts, "min_loss_speed": self.min_loss_speed,
+                "state": self.state.tolist()}
+
+
+def _sorted_multipliers(m: np.ndarray) -> np.ndarray:
+    mu = np.linalg.eigvals(m)
+    return mu[np.argsort(-np.abs(mu), kind="stable")]
+
+
+def periodic_orbit(system: GearBearingSystem, omega: float, period: int = 1, guess=None, *, transient: int = 300,
+                   tol: float = 1e-10, max_iter: int = 40, solver=TIGHT) -> PeriodicOrbit:
+    """Solve x = Pⁿ(x) by Newton with the exact monodromy matrix.
+
+    guess: a state on the stroboscopic section (dimensionless; default: the state after
+    `transient` periods from the static equilibrium), or a bifurcation dataset point via
+    `orbit_guess(ds, omega)`. Raises RuntimeError when Newton does not converge.
+    """
+    _check_system(system)
+    omega = _check_omega(omega)
+    if isinstance(period, bool) or not isinstance(period, int) or not 1 <= period <= 256:
+        raise ValueError(f"period must be an integer in [1, 256], got {period!r}")
+    if guess is None:
+        from geardyn.simulate import simulate
+
+        ds = simulate(system, omega=omega, transient=transient, periods=1, samples_per_period=0, record_events=False)
+        x = np.asarray(ds.attrs["final_state"])
+    else:
+        x = initial_state_of(system, guess)
+    n = len(x)
+    scale = max(1.0, float(np.max(np.abs(x))))
+    for it in range(1, max_iter + 1):
+        px, m, raw = flow(system, omega, x, period, tol=solver)
+        g = px - x
+        res = float(np.max(np.abs(g))) / scale
+        if res < tol:
+            break
+        step = np.linalg.solve(m - np.eye(n), g)
+        # damped Newton: halve the step while the residual does not decrease (impact sequences
+        # change discontinuously far from the orbit)
+        lam = 1.0
+        for _ in range(8):
+            trial = x - lam * step
+            pt, _, _ = flow(system, omega, trial, period, tol=solver)
+            if np.max(np.abs(pt - trial)) / scale < res or lam < 1e-2:
+                break
+            lam *= 0.5
+        x = x - lam * step
+    else:
+        raise RuntimeError(f"shooting did not converge at Ω = {omega} (period {period}): residual {res:.2e} "
+                           f"after {max_iter} Newton iterations; try another guess or period")
+    px, m, raw = flow(system, omega, x, period, tol=solver)
+    counts = dict(zip(("contact_loss", "drive_impact", "back_impact", "back_release"),
+                      (int(c) for c in raw["event_counts"])))
+    return PeriodicOrbit(omega, period, x, m, _sorted_multipliers(m), float(np.max(np.abs(px - x))) / scale, it,
+                         counts, float(raw["min_loss_speed"]))
+
+
+def orbit_guess(ds, omega: float, direction: str = "up") -> np.ndarray:
+    """The final state of a bifurcation dataset at the value nearest to Ω (a shooting guess)."""
+    sub = ds.sel(direction=direction)
+    i = int(np.argmin(np.abs(sub.omega.values - omega)))
+    return sub.final_state.values[i]
+
+
+# -- continuation ---------------------------------------------------------------------------------
+@dataclass
+class BifurcationPoint:
+    kind: str  # period_doubling | fold | neimark_sacker | grazing
+    omega: float
+    state: np.ndarray
+    multipliers: np.ndarray
+    note: str = ""
+
+
+@dataclass
+class Branch:
+    period: int
+    omega: list = field(default_factory=list)
+    states: list = field(default_factory=list)
+    multipliers: list = field(default_factory=list)
+    stable: list = field(default_factory=list)
+    max_delta: list = field(default_factory=list)
+    points: list = field(default_factory=list)  # BifurcationPoint
+    stopped: str = ""
+
+    def to_dataset(self, system: GearBearingSystem):
+        import xarray as xr
+
+        from geardyn.io import provenance
+
+        mu = np.array(self.multipliers)
+        ds = xr.Dataset(
+            {"state": (("point", "state_name"), np.array(self.states)),
+             "multiplier_real": (("point", "k"), mu.real), "multiplier_imag": (("point", "k"), mu.imag),
+             "stable": (("point",), np.array(self.stable)),
+             "max_delta": (("point",), np.array(self.max_delta) * system.scale_length, {"units": "m"})},
+            coords={"omega": ("point", np.array(self.omega)), "state_name": STATE_NAMES[system.form]})
+        ds.attrs.update(provenance(system, period=self.period))
+        ds.attrs["bifurcations"] = str([(p.kind, p.omega) for p in self.points])
+        ds.attrs["stopped"] = self.stopped
+        return ds
+
+
+def _test_functions(mu: np.ndarray) -> dict:
+    """Signs change at: PD (a real μ through −1), fold (a real μ through +1), NS (a complex pair
+    through |μ| = 1)."""
+    real = np.abs(mu.imag) < 1e-9 * np.maximum(1, np.abs(mu))
+    pd = np.prod(np.where(real, mu.real + 1.0, 1.0))
+    fold = np.prod(np.where(real, mu.real - 1.0, 1.0))
+    cplx = mu[~real & (mu.imag > 0)]
+    ns = np.prod(np.abs(cplx) - 1.0) if cplx.size else 1.0
+    return {"period_doubling": float(np.real(pd)), "fold": float(np.real(fold)), "neimark_sacker": float(ns)}
+
+
+def _max_delta(system, omega, x, period):
+    from geardyn.simulate import simulate
+
+    ds = simulate(system, omega=omega, transient=0, periods=period, samples_per_period=64, initial_state=x,
+                  record_events=False)
+    return float(ds.delta.max()) / system.scale_length
+
+
+def continue_orbit(system: GearBearingSystem, omega_range: tuple[float, float], period: int = 1, guess=None, *,
+                   step: float = 2e-3, max_points: int = 400, refine_tol: float = 1e-8,
+                   switch_period_doubling: bool = False, solver=TIGHT) -> list[Branch]:
+    """Follow a periodic orbit in Ω by pseudo-arclength continuation (stable and unstable parts,
+    through folds), starting at omega_range[0] towards omega_range[1].
+
+    Detects period doubling, fold and Neimark–Sacker points by sign changes of their test
+    functions and refines each by bisection along the branch to `refine_tol` in Ω; detects
+    grazing (a change of the impact sequence, or |δ̇| at contact loss → 0) and stops there. With
+    `switch_period_doubling`, continues the doubled branch from each period-doubling point.
+    Returns the branches computed (the first is the one asked for).
+    """
+    _check_system(system)
+    w0, w1 = (_check_omega(w) for w in omega_range)
+    orbit = periodic_orbit(system, w0, period, guess, solver=solver)
+    n = len(orbit.state)
+    direction = 1.0 if w1 > w0 else -1.0
+    z = np.append(orbit.state, w0)
+    tangent = np.zeros(n + 1)
+    tangent[-1] = direction
+    branch = Branch(period)
+    branches = [branch]
+
+    def residual(zz):
+        px, m, raw = flow(system, zz[-1], zz[:-1], period, tol=solver)
+        return px - zz[:-1], m, raw
+
+    def jac_omega(zz, h=1e-7):
+        gp, _, _ = residual(zz + np.append(np.zeros(n), h))
+        gm, _, _ = residual(zz - np.append(np.zeros(n), h))
+        return (gp - gm) / (2 * h)
+
+    def record(zz, m, raw):
+        mu = _sorted_multipliers(m)
+        branch.omega.append(float(zz[-1]))
+        branch.states.append(zz[:-1].copy())
+        branch.multipliers.append(mu)
+        branch.stable.append(bool(np.max(np.abs(mu)) < 1))
+        branch.max_delta.append(_max_delta(system, zz[-1], zz[:-1], period))
+        return mu
+
+    g, m, raw = residual(z)
+    mu = record(z, m, raw)
+    events = tuple(raw["event_counts"])
+    prev_tests = _test_functions(mu)
+    ds = step
+    for _ in range(max_points):
+        # tangent: null vector of [G_x − I | G_Ω], oriented along the previous tangent
+        jac = np.hstack([m - np.eye(n), jac_omega(z)[:, None]])
+        t = np.linalg.svd(jac)[2][-1]
+        t = t if t @ tangent >= 0 else -t
+        tangent = t
+        # predictor + corrector (Newton on [G; tᵀ(z − z_pred)] = 0)
+        zp = z + ds * t
+        zc = zp.copy()
+        ok = False
+        for _it in range(12):
+            gc, mc, rawc = residual(zc)
+            if np.max(np.abs(gc)) < 1e-10 * max(1, np.max(np.abs(zc[:-1]))):
+                ok = True
+                break
+            jc = np.vstack([np.hstack([mc - np.eye(n), jac_omega(zc)[:, None]]), t[None, :]])
+            zc = zc - np.linalg.solve(jc, np.append(gc, t @ (zc - zp)))
+        if not ok:
+            if ds < 1e-6:
+                branch.stopped = f"corrector failed at Ω = {z[-1]:.6f}"
+                break
+            ds *= 0.5
+            continue
+        new_events = tuple(rawc["event_counts"])
+        if new_events != events or rawc["min_loss_speed"] < 1e-6:
+            branch.points.append(BifurcationPoint("grazing", float(zc[-1]), zc[:-1].copy(), _sorted_multipliers(mc),
+                                                  f"impact sequence {events} → {new_events}"))
+            branch.stopped = f"grazing at Ω ≈ {zc[-1]:.6f}"
+            break
+        mu = _sorted_multipliers(mc)
+        tests = _test_functions(mu)
+        for kind, value in tests.items():
+            if np.sign(value) != np.sign(prev_tests[kind]) and value != 0:
+                pt = _refine(system, period, z, zc, kind, refine_tol, solver, n)
+                branch.points.append(pt)
+                if kind == "period_doubling" and switch_period_doubling:
+                    branches += _switch_branch(system, pt, period, w1, step, max_points, refine_tol, solver)
+        z, m, raw, prev_tests = zc, mc, rawc, tests
+        record(z, m, raw)
+        if (z[-1] - w1) * direction >= 0:
+            break
+        ds = min(step, ds * 1.5)
+    return branches
+
+
+def _refine(system, period, za, zb, kind, tol, solver, n) -> BifurcationPoint:
+    """Bisection on the test function along the secant between two corrected branch points,
+    each trial point corrected back onto the branch at fixed Ω."""
+    def at(s):
+        w = za[-1] + s * (zb[-1] - za[-1])
+        guess = za[:-1] + s * (zb[:-1] - za[:-1])
+        orb = periodic_orbit(system, w, period, guess, solver=solver)
+        return orb, _test_functions(orb.multipliers)[kind]
+
+    lo, hi = 0.0, 1.0
+    f_lo = _test_functions(periodic_orbit(system, za[-1], period, za[:-1], solver=solver).multipliers)[kind]
+    orb = None
+    while abs((hi - lo) * (zb[-1] - za[-1])) > tol:
+        mid = 0.5 * (lo + hi)
+        orb, f_mid = at(mid)
+        if np.sign(f_mid) == np.sign(f_lo):
+            lo, f_lo = mid, f_mid
+        else:
+            hi = mid
+    orb, _ = at(0.5 * (lo + hi))
+    return BifurcationPoint(kind, orb.omega, orb.state, orb.multipliers)
+
+
+def _switch_branch(system, pt, period, w1, step, max_points, tol, solver) -> list[Branch]:
+    """Start the doubled branch at a period-doubling point: x ± ε v, v the eigenvector of −1."""
+    _, m, _ = flow(system, pt.omega, pt.state, period, tol=solver)
+    vals, vecs = np.linalg.eig(m)
+    v = np.real(vecs[:, np.argmin(np.abs(vals + 1))])
+    v /= np.linalg.norm(v)
+    direction = 1.0 if w1 > pt.omega else -1.0
+    for side in (1.0, -1.0):
+        for eps in (1e-3, 1e-2):
+            w = pt.omega + direction * 10 * tol + direction * 1e-4
+            try:
+                orb = periodic_orbit(system, w, 2 * period, pt.state + side * eps * v, solver=solver)
+            except RuntimeError:
+                continue
+            if np.max(np.abs(orb.state - pt.state)) > 1e-6:  # really the doubled orbit
+                return continue_orbit(system, (w, w1), 2 * period, orb.state, step=step, max_points=max_points,
+                                      refine_tol=tol, solver=solver)
+    return []
+
+
+# -- Lyapunov spectrum ----------------------------------------------------------------------------
+def lyapunov(system: GearBearingSystem, omega: float, *, transient: int = 500, periods: int = 2000,
+             burn_in: int | None = None, initial_state=None, rtol: float = 1e-9, atol: float = 1e-11) -> dict:
+    """Lyapunov spectrum (per mesh period and per unit τ) by Benettin/QR on the tangent flow
+    with saltation at every impact; also the two-trajectory estimate of λ1 as a cross-check."""
+    from geardyn.simulate import simulate
+
+    _check_system(system)
+    omega = _check_omega(omega)
+    if isinstance(periods, bool) or not isinstance(periods, int) or periods < 1:
+        raise ValueError(f"periods must be a positive integer, got {periods!r}")
+    burn_in = max(1, periods // 4) if burn_in is None else int(burn_in)
+    y0 = initial_state_of(system, initial_state)
+    if transient:
+        y0 = np.asarray(simulate(system, omega=omega, transient=transient, periods=1, samples_per_period=0,
+                                 record_events=False, initial_state=y0, rtol=rtol, atol=atol).attrs["final_state"])
+    opts = {"method": "dopri5", "rtol": rtol, "atol": atol, "start_period": transient + 1}
+    spec, two = system.core.lyapunov(omega, y0.tolist(), burn_in, periods, opts)
+    period_tau = 2 * math.pi / omega
+    return {"omega": omega, "spectrum_per_period": spec, "spectrum_per_tau": [s / period_tau for s in spec],
+            "largest": spec[0], "two_trajectory_largest": two, "periods": periods, "burn_in": burn_in,
+            "rtol": rtol}
