@@ -28,8 +28,11 @@ def _check_system(system):
 
 
 def _check_omega(omega):
-    if isinstance(omega, bool) or not isinstance(omega, int | float | np.floating) or not (
-            math.isfinite(omega) and 0 < omega <= 1000):
+    if (
+        isinstance(omega, bool)
+        or not isinstance(omega, int | float | np.floating)
+        or not (math.isfinite(omega) and 0 < omega <= 1000)
+    ):
         raise ValueError(f"omega must be a number in (0, 1000], got {omega!r}")
     return float(omega)
 
@@ -38,8 +41,15 @@ def flow(system: GearBearingSystem, omega: float, x, periods: int = 1, *, tol=TI
     """Pⁿ(x) and its Jacobian (monodromy over n periods) from the tangent flow, plus the run's
     record (events, smallest |δ̇| at contact loss)."""
     n = len(STATE_NAMES[system.form])
-    opts = {**tol, "transient": 0, "periods": int(periods), "samples_per_period": 0, "record_events": True,
-            "tangent": True, "start_period": int(start_period)}
+    opts = {
+        **tol,
+        "transient": 0,
+        "periods": int(periods),
+        "samples_per_period": 0,
+        "record_events": True,
+        "tangent": True,
+        "start_period": int(start_period),
+    }
     raw = system.core.simulate(float(omega), [float(v) for v in x], opts)
     z = np.asarray(raw["final_state"])
     return z[:n], z[n:].reshape(n, n).T, raw  # Φ is stored column-major
@@ -69,12 +79,20 @@ class PeriodicOrbit:
         return float(np.log(np.max(np.abs(self.multipliers))) / self.period)
 
     def summary(self) -> dict:
-        return {"omega": self.omega, "period": self.period, "stable": self.stable,
-                "multipliers_abs": np.abs(self.multipliers).tolist(),
-                "multipliers_real": self.multipliers.real.tolist(), "multipliers_imag": self.multipliers.imag.tolist(),
-                "largest_lyapunov_per_period": self.largest_lyapunov, "residual": self.residual,
-                "iterations": self.iterations, "impacts": self.impacts, "min_loss_speed": self.min_loss_speed,
-                "state": self.state.tolist()}
+        return {
+            "omega": self.omega,
+            "period": self.period,
+            "stable": self.stable,
+            "multipliers_abs": np.abs(self.multipliers).tolist(),
+            "multipliers_real": self.multipliers.real.tolist(),
+            "multipliers_imag": self.multipliers.imag.tolist(),
+            "largest_lyapunov_per_period": self.largest_lyapunov,
+            "residual": self.residual,
+            "iterations": self.iterations,
+            "impacts": self.impacts,
+            "min_loss_speed": self.min_loss_speed,
+            "state": self.state.tolist(),
+        }
 
 
 def _sorted_multipliers(m: np.ndarray) -> np.ndarray:
@@ -82,8 +100,17 @@ def _sorted_multipliers(m: np.ndarray) -> np.ndarray:
     return mu[np.argsort(-np.abs(mu), kind="stable")]
 
 
-def periodic_orbit(system: GearBearingSystem, omega: float, period: int = 1, guess=None, *, transient: int = 300,
-                   tol: float = 1e-10, max_iter: int = 40, solver=TIGHT) -> PeriodicOrbit:
+def periodic_orbit(
+    system: GearBearingSystem,
+    omega: float,
+    period: int = 1,
+    guess=None,
+    *,
+    transient: int = 300,
+    tol: float = 1e-10,
+    max_iter: int = 40,
+    solver=TIGHT,
+) -> PeriodicOrbit:
     """Solve x = Pⁿ(x) by Newton with the exact monodromy matrix.
 
     guess: a state on the stroboscopic section (dimensionless; default: the state after
@@ -97,7 +124,9 @@ def periodic_orbit(system: GearBearingSystem, omega: float, period: int = 1, gue
     if guess is None:
         from geardyn.simulate import simulate
 
-        ds = simulate(system, omega=omega, transient=transient, periods=1, samples_per_period=0, record_events=False)
+        ds = simulate(
+            system, omega=omega, transient=transient, periods=1, samples_per_period=0, record_events=False
+        )
         x = np.asarray(ds.attrs["final_state"])
     else:
         x = initial_state_of(system, guess)
@@ -121,13 +150,28 @@ def periodic_orbit(system: GearBearingSystem, omega: float, period: int = 1, gue
             lam *= 0.5
         x = x - lam * step
     else:
-        raise RuntimeError(f"shooting did not converge at Ω = {omega} (period {period}): residual {res:.2e} "
-                           f"after {max_iter} Newton iterations; try another guess or period")
+        raise RuntimeError(
+            f"shooting did not converge at Ω = {omega} (period {period}): residual {res:.2e} "
+            f"after {max_iter} Newton iterations; try another guess or period"
+        )
     px, m, raw = flow(system, omega, x, period, tol=solver)
-    counts = dict(zip(("contact_loss", "drive_impact", "back_impact", "back_release"),
-                      (int(c) for c in raw["event_counts"])))
-    return PeriodicOrbit(omega, period, x, m, _sorted_multipliers(m), float(np.max(np.abs(px - x))) / scale, it,
-                         counts, float(raw["min_loss_speed"]))
+    counts = dict(
+        zip(
+            ("contact_loss", "drive_impact", "back_impact", "back_release"),
+            (int(c) for c in raw["event_counts"]),
+        )
+    )
+    return PeriodicOrbit(
+        omega,
+        period,
+        x,
+        m,
+        _sorted_multipliers(m),
+        float(np.max(np.abs(px - x))) / scale,
+        it,
+        counts,
+        float(raw["min_loss_speed"]),
+    )
 
 
 def orbit_guess(ds, omega: float, direction: str = "up") -> np.ndarray:
@@ -165,11 +209,15 @@ class Branch:
 
         mu = np.array(self.multipliers)
         ds = xr.Dataset(
-            {"state": (("point", "state_name"), np.array(self.states)),
-             "multiplier_real": (("point", "k"), mu.real), "multiplier_imag": (("point", "k"), mu.imag),
-             "stable": (("point",), np.array(self.stable)),
-             "max_delta": (("point",), np.array(self.max_delta) * system.scale_length, {"units": "m"})},
-            coords={"omega": ("point", np.array(self.omega)), "state_name": STATE_NAMES[system.form]})
+            {
+                "state": (("point", "state_name"), np.array(self.states)),
+                "multiplier_real": (("point", "k"), mu.real),
+                "multiplier_imag": (("point", "k"), mu.imag),
+                "stable": (("point",), np.array(self.stable)),
+                "max_delta": (("point",), np.array(self.max_delta) * system.scale_length, {"units": "m"}),
+            },
+            coords={"omega": ("point", np.array(self.omega)), "state_name": STATE_NAMES[system.form]},
+        )
         ds.attrs.update(provenance(system, period=self.period))
         ds.attrs["bifurcations"] = str([(p.kind, p.omega) for p in self.points])
         ds.attrs["stopped"] = self.stopped
@@ -184,20 +232,49 @@ def _test_functions(mu: np.ndarray) -> dict:
     fold = np.prod(np.where(real, mu.real - 1.0, 1.0))
     cplx = mu[~real & (mu.imag > 0)]
     ns = np.prod(np.abs(cplx) - 1.0) if cplx.size else 1.0
-    return {"period_doubling": float(np.real(pd)), "fold": float(np.real(fold)), "neimark_sacker": float(ns)}
+    return {
+        "period_doubling": float(np.real(pd)),
+        "fold": float(np.real(fold)),
+        "neimark_sacker": float(ns),
+        "complex_pairs": int(cplx.size),
+    }
+
+
+def _crossed(kind: str, before: dict, after: dict) -> bool:
+    """A sign change of a test function; for Neimark–Sacker only while the number of complex
+    pairs is unchanged (two real multipliers merging into a pair is not a bifurcation)."""
+    if kind == "neimark_sacker" and before["complex_pairs"] != after["complex_pairs"]:
+        return False
+    return np.sign(after[kind]) != np.sign(before[kind]) and after[kind] != 0
 
 
 def _max_delta(system, omega, x, period):
     from geardyn.simulate import simulate
 
-    ds = simulate(system, omega=omega, transient=0, periods=period, samples_per_period=64, initial_state=x,
-                  record_events=False)
+    ds = simulate(
+        system,
+        omega=omega,
+        transient=0,
+        periods=period,
+        samples_per_period=64,
+        initial_state=x,
+        record_events=False,
+    )
     return float(ds.delta.max()) / system.scale_length
 
 
-def continue_orbit(system: GearBearingSystem, omega_range: tuple[float, float], period: int = 1, guess=None, *,
-                   step: float = 2e-3, max_points: int = 400, refine_tol: float = 1e-8,
-                   switch_period_doubling: bool = False, solver=TIGHT) -> list[Branch]:
+def continue_orbit(
+    system: GearBearingSystem,
+    omega_range: tuple[float, float],
+    period: int = 1,
+    guess=None,
+    *,
+    step: float = 2e-3,
+    max_points: int = 400,
+    refine_tol: float = 1e-8,
+    switch_period_doubling: bool = False,
+    solver=TIGHT,
+) -> list[Branch]:
     """Follow a periodic orbit in Ω by pseudo-arclength continuation (stable and unstable parts,
     through folds), starting at omega_range[0] towards omega_range[1].
 
@@ -266,14 +343,21 @@ def continue_orbit(system: GearBearingSystem, omega_range: tuple[float, float], 
             continue
         new_events = tuple(rawc["event_counts"])
         if new_events != events or rawc["min_loss_speed"] < 1e-6:
-            branch.points.append(BifurcationPoint("grazing", float(zc[-1]), zc[:-1].copy(), _sorted_multipliers(mc),
-                                                  f"impact sequence {events} → {new_events}"))
+            branch.points.append(
+                BifurcationPoint(
+                    "grazing",
+                    float(zc[-1]),
+                    zc[:-1].copy(),
+                    _sorted_multipliers(mc),
+                    f"impact sequence {events} → {new_events}",
+                )
+            )
             branch.stopped = f"grazing at Ω ≈ {zc[-1]:.6f}"
             break
         mu = _sorted_multipliers(mc)
         tests = _test_functions(mu)
-        for kind, value in tests.items():
-            if np.sign(value) != np.sign(prev_tests[kind]) and value != 0:
+        for kind in ("period_doubling", "fold", "neimark_sacker"):
+            if _crossed(kind, prev_tests, tests):
                 pt = _refine(system, period, z, zc, kind, refine_tol, solver, n)
                 branch.points.append(pt)
                 if kind == "period_doubling" and switch_period_doubling:
@@ -289,6 +373,7 @@ def continue_orbit(system: GearBearingSystem, omega_range: tuple[float, float], 
 def _refine(system, period, za, zb, kind, tol, solver, n) -> BifurcationPoint:
     """Bisection on the test function along the secant between two corrected branch points,
     each trial point corrected back onto the branch at fixed Ω."""
+
     def at(s):
         w = za[-1] + s * (zb[-1] - za[-1])
         guess = za[:-1] + s * (zb[:-1] - za[:-1])
@@ -323,15 +408,33 @@ def _switch_branch(system, pt, period, w1, step, max_points, tol, solver) -> lis
                 orb = periodic_orbit(system, w, 2 * period, pt.state + side * eps * v, solver=solver)
             except RuntimeError:
                 continue
-            if np.max(np.abs(orb.state - pt.state)) > 1e-6:  # really the doubled orbit
-                return continue_orbit(system, (w, w1), 2 * period, orb.state, step=step, max_points=max_points,
-                                      refine_tol=tol, solver=solver)
+            p1, _, _ = flow(system, w, orb.state, period, tol=solver)
+            if np.max(np.abs(p1 - orb.state)) > 1e-6 * max(1.0, np.max(np.abs(orb.state))):  # truly doubled
+                return continue_orbit(
+                    system,
+                    (w, w1),
+                    2 * period,
+                    orb.state,
+                    step=step,
+                    max_points=max_points,
+                    refine_tol=tol,
+                    solver=solver,
+                )
     return []
 
 
 # -- Lyapunov spectrum ----------------------------------------------------------------------------
-def lyapunov(system: GearBearingSystem, omega: float, *, transient: int = 500, periods: int = 2000,
-             burn_in: int | None = None, initial_state=None, rtol: float = 1e-9, atol: float = 1e-11) -> dict:
+def lyapunov(
+    system: GearBearingSystem,
+    omega: float,
+    *,
+    transient: int = 500,
+    periods: int = 2000,
+    burn_in: int | None = None,
+    initial_state=None,
+    rtol: float = 1e-9,
+    atol: float = 1e-11,
+) -> dict:
     """Lyapunov spectrum (per mesh period and per unit τ) by Benettin/QR on the tangent flow
     with saltation at every impact; also the two-trajectory estimate of λ1 as a cross-check."""
     from geardyn.simulate import simulate
@@ -343,11 +446,29 @@ def lyapunov(system: GearBearingSystem, omega: float, *, transient: int = 500, p
     burn_in = max(1, periods // 4) if burn_in is None else int(burn_in)
     y0 = initial_state_of(system, initial_state)
     if transient:
-        y0 = np.asarray(simulate(system, omega=omega, transient=transient, periods=1, samples_per_period=0,
-                                 record_events=False, initial_state=y0, rtol=rtol, atol=atol).attrs["final_state"])
+        y0 = np.asarray(
+            simulate(
+                system,
+                omega=omega,
+                transient=transient,
+                periods=1,
+                samples_per_period=0,
+                record_events=False,
+                initial_state=y0,
+                rtol=rtol,
+                atol=atol,
+            ).attrs["final_state"]
+        )
     opts = {"method": "dopri5", "rtol": rtol, "atol": atol, "start_period": transient + 1}
     spec, two = system.core.lyapunov(omega, y0.tolist(), burn_in, periods, opts)
     period_tau = 2 * math.pi / omega
-    return {"omega": omega, "spectrum_per_period": spec, "spectrum_per_tau": [s / period_tau for s in spec],
-            "largest": spec[0], "two_trajectory_largest": two, "periods": periods, "burn_in": burn_in,
-            "rtol": rtol}
+    return {
+        "omega": omega,
+        "spectrum_per_period": spec,
+        "spectrum_per_tau": [s / period_tau for s in spec],
+        "largest": spec[0],
+        "two_trajectory_largest": two,
+        "periods": periods,
+        "burn_in": burn_in,
+        "rtol": rtol,
+    }

@@ -1,0 +1,178 @@
+"""Periodic orbits, Floquet multipliers, saltation, continuation, Lyapunov exponents (issue 6)."""
+
+import numpy as np
+import pytest
+
+import geardyn as gd
+from geardyn import floquet as fq
+from geardyn.sweep import bifurcation
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return gd.GearBearingSystem.from_preset("chen2026")
+
+
+@pytest.fixture(scope="module")
+def cascade(paper):
+    return paper.with_(
+        stiffness="constant",
+        form="torsional",
+        mu=0.0,
+        te_amplitude=3e-6,
+        mesh_damping_ratio=0.03,
+        load_torque=10.0,
+    )
+
+
+def _fd_map_jacobian(system, omega, x, h=1e-6):
+    def p(v):
+        ds = gd.simulate(
+            system,
+            omega=omega,
+            transient=0,
+            periods=1,
+            samples_per_period=0,
+            initial_state=v,
+            rtol=1e-12,
+            atol=1e-14,
+            record_events=False,
+        )
+        return np.asarray(ds.attrs["final_state"])
+
+    n = len(x)
+    jac = np.empty((n, n))
+    for i in range(n):
+        e = np.zeros(n)
+        e[i] = h
+        jac[:, i] = (p(x + e) - p(x - e)) / (2 * h)
+    return jac
+
+
+def _attractor_state(system, omega, transient=300):
+    ds = gd.simulate(
+        system, omega=omega, transient=transient, periods=1, samples_per_period=0, record_events=False
+    )
+    return np.asarray(ds.attrs["final_state"])
+
+
+@pytest.mark.parametrize(
+    "omega, te, kinds",
+    [
+        (0.97, None, {"contact_loss", "drive_impact"}),  # separation and re-impact on the drive side
+        (0.80, 12e-6, {"back_impact", "back_release"}),  # through the gap onto the back flank
+    ],
+)
+def test_saltation_matches_finite_differences(paper, omega, te, kinds):
+    system = paper if te is None else paper.with_(te_amplitude=te)
+    x = _attractor_state(system, omega)
+    seen = set()
+    for _ in range(12):  # one-period maps along the attractor until every event kind was crossed
+        px, m, raw = fq.flow(system, omega, x, 1)
+        counts = dict(
+            zip(("contact_loss", "drive_impact", "back_impact", "back_release"), raw["event_counts"])
+        )
+        jac = _fd_map_jacobian(system, omega, x)
+        assert np.max(np.abs(m - jac)) <= 1e-6 * max(1.0, np.max(np.abs(jac)))
+        seen |= {k for k, v in counts.items() if v}
+        x = px
+        if kinds <= seen:
+            break
+    assert kinds <= seen, seen
+
+
+def test_time_events_have_identity_saltation(paper):
+    # always in contact (heavy load): only stiffness/friction jumps are crossed, Φ continuous
+    system = paper.with_(load_torque=200.0)
+    x = _attractor_state(system, 0.9)
+    _, m, raw = fq.flow(system, 0.9, x, 1)
+    assert sum(raw["event_counts"]) == 0
+    np.testing.assert_allclose(m, _fd_map_jacobian(system, 0.9, x), atol=1e-7)
+
+
+def _transition(k, c, h):
+    wd = np.sqrt(k - c * c / 4)
+    e, s, co = np.exp(-c * h / 2), np.sin(wd * h), np.cos(wd * h)
+    return np.array(
+        [[e * (co + c * s / (2 * wd)), e * s / wd], [-e * k * s / wd, e * (co - c * s / (2 * wd))]]
+    )
+
+
+def test_meissner_multipliers_closed_form(paper):
+    """Rectangular TVMS, always in contact: multipliers = eigenvalues of the product of the two
+    constant-stiffness transition matrices (Meissner's equation with damping)."""
+    kbar = paper.with_(mu=0.0).mean_stiffness  # the scale k̄ of the system below (μ = 0)
+    frac = paper.pair.contact_ratio - 1
+    kd, ks, zeta = 1.1, (1 - 1.1 * frac) / (1 - frac), 0.02
+    system = paper.with_(
+        stiffness="rectangular",
+        rectangular_levels=(kd * kbar, ks * kbar),
+        form="torsional",
+        mu=0.0,
+        te_amplitude=0.0,
+        mesh_damping_ratio=zeta,
+        load_torque=500.0,
+    )
+    for omega in (0.8, 1.5):  # between the parametric-resonance tongues: the in-contact orbit
+        orbit = fq.periodic_orbit(system, omega, 1, system.static_state())
+        period = 2 * np.pi / omega
+        exact = _transition(ks, 2 * zeta, (1 - frac) * period) @ _transition(kd, 2 * zeta, frac * period)
+        mu = np.linalg.eigvals(exact)
+        mu = mu[np.argsort(-np.abs(mu))]
+        assert sum(orbit.impacts.values()) == 0
+        np.testing.assert_allclose(np.sort_complex(orbit.multipliers), np.sort_complex(mu), atol=1e-9)
+
+
+def test_stable_orbit_lyapunov_equals_floquet(paper):
+    guess = fq.orbit_guess(bifurcation(paper, [0.95], transient=500, record=16, lyapunov_periods=0), 0.95)
+    orbit = fq.periodic_orbit(paper, 0.95, 1, guess)
+    assert orbit.stable and orbit.residual < 1e-10
+    lyap = fq.lyapunov(
+        paper, 0.95, transient=0, initial_state=orbit.state, periods=2000, burn_in=300, rtol=1e-11, atol=1e-13
+    )
+    assert abs(lyap["largest"] - orbit.largest_lyapunov) < 1e-4
+
+
+def test_chaotic_exponent_positive_and_stable(paper):
+    runs = [
+        fq.lyapunov(paper, 0.98, periods=p, rtol=r, atol=r * 1e-2) for p, r in ((2000, 1e-9), (4000, 1e-10))
+    ]
+    l1 = [r["largest"] for r in runs]
+    assert min(l1) > 0.1
+    assert abs(l1[0] - l1[1]) < 0.1 * np.mean(l1)  # tolerance and run length change it by < 10 %
+    for r in runs:  # the independent two-trajectory estimate agrees
+        assert abs(r["two_trajectory_largest"] - r["largest"]) < 0.1 * r["largest"]
+
+
+def test_continuation_locates_period_doubling(cascade):
+    # reference: the multiplier of the P-2 orbit through −1 (tests/test_sweep.py: 1.18284…)
+    guess = bifurcation(cascade, [1.2], transient=1000, record=8, lyapunov_periods=0).final_state.values[0, 0]
+    branches = fq.continue_orbit(
+        cascade, (1.2, 1.17), period=2, guess=guess, step=2e-3, switch_period_doubling=True
+    )
+    pd = [p for p in branches[0].points if p.kind == "period_doubling"]
+    assert len(pd) == 1
+    mu = fq.periodic_orbit(cascade, pd[0].omega, 2, pd[0].state).multipliers
+    assert np.min(np.abs(mu + 1)) < 1e-6  # refined onto the bifurcation: a multiplier at −1
+    assert len(branches) == 2 and branches[1].period == 4  # switched onto the doubled branch
+    # inside the brute-force interval where the period changes
+    grid = np.round(np.arange(1.19, 1.176, -5e-4), 6)
+    ds = bifurcation(
+        cascade, grid, transient=2000, record=64, direction="down", lyapunov_periods=0, chain_length=1000
+    )
+    motion = ds.motion.sel(direction="down").values
+    om = ds.omega.values
+    last_p2, first_p4 = om[motion == "P-2"].min(), om[motion == "P-4"].max()
+    # brute force resolves the doubling to one grid step at best: next to it the multiplier is
+    # ≈ −1 and the transient decays too slowly to tell P-2 from P-4
+    step = 5e-4
+    assert first_p4 - step <= pd[0].omega <= last_p2 + step
+
+
+def test_bad_orbit_input(paper):
+    with pytest.raises(ValueError, match="period"):
+        fq.periodic_orbit(paper, 0.95, period=0)
+    with pytest.raises(ValueError, match="omega"):
+        fq.periodic_orbit(paper, -1.0)
+    with pytest.raises(TypeError, match="GearBearingSystem"):
+        fq.lyapunov("paper", 0.95)
