@@ -356,5 +356,70 @@ def calibrate(
     )
 
 
+@app.command()
+def orbit(
+    omega: Omega = 0.95,
+    period: Annotated[int, typer.Option(help="period n of the orbit (mesh periods)")] = 1,
+    preset: Preset = None,
+    config: Config = None,
+    sets: Sets = None,
+    stiffness: StiffnessOpt = None,
+    out: Out = Path("out/orbit"),
+    as_json: Json = False,
+):
+    """Periodic orbit by shooting: Floquet multipliers, stability, impact sequence."""
+    from geardyn import jobs
+
+    conf = _resolve(preset, config, sets)
+    try:
+        s = jobs.orbit(conf, out, omega, period, stiffness)
+    except RuntimeError as exc:
+        _fail(str(exc))
+    _report(
+        s,
+        as_json,
+        [
+            f"P-{s['period']} orbit at Ω = {s['omega']:.5f}: {'stable' if s['stable'] else 'unstable'}, "
+            f"residual {s['residual']:.1e}",
+            "|μ| = " + ", ".join(f"{m:.5f}" for m in s["multipliers_abs"]),
+            f"largest Lyapunov exponent ln|μ|/n = {s['largest_lyapunov_per_period']:.5f} per mesh period",
+            f"events per orbit: {s['impacts']}",
+        ],
+    )
+
+
+@app.command("continue")
+def continue_(
+    start: Annotated[float, typer.Option("--from", help="Ω where the branch starts")] = 0.952,
+    end: Annotated[float, typer.Option("--to", help="Ω where it ends")] = 0.99,
+    period: Annotated[int, typer.Option(help="period n of the starting orbit")] = 1,
+    step: Annotated[float, typer.Option(help="arclength step")] = 1e-3,
+    preset: Preset = None,
+    config: Config = None,
+    sets: Sets = None,
+    stiffness: StiffnessOpt = None,
+    threads: Annotated[int | None, typer.Option(help="threads of the comparison sweep")] = None,
+    out: Out = Path("out/continue"),
+    as_json: Json = False,
+):
+    """Continue a periodic orbit in Ω: period doubling, folds, Neimark–Sacker, grazing."""
+    from geardyn import jobs
+
+    conf = _resolve(preset, config, sets)
+    try:
+        s = jobs.continuation(conf, out, start, end, period, stiffness, step=step, threads=threads)
+    except RuntimeError as exc:
+        _fail(str(exc))
+    _report(
+        s,
+        as_json,
+        [
+            f"{p['kind']:<16} Ω = {p['omega']:.8f}  (P-{p['period']} branch {p['branch']})"
+            for p in s["bifurcations"]
+        ]
+        + [f"wrote {len(s['files'])} files to {out}"],
+    )
+
+
 def main() -> None:  # pragma: no cover - console entry
     app()

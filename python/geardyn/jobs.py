@@ -336,3 +336,98 @@ def bifurcation(
         "models": summary,
         "files": sorted(p.name for p in out.iterdir() if p.is_file()),
     }
+
+
+def _guess(system, omega, period, transient=500):
+    """A shooting guess: the state after a continuation sweep up to Ω (settles on the attractor
+    the bifurcation diagram shows there)."""
+    from geardyn.floquet import orbit_guess
+    from geardyn.sweep import bifurcation as sweep
+
+    grid = np.linspace(omega - 0.01, omega, 6)
+    ds = sweep(system, grid, transient=transient, record=16 * period, lyapunov_periods=0, chain_length=6)
+    return orbit_guess(ds, omega)
+
+
+def orbit(config: dict, out: Path, omega: float, period: int = 1, stiffness: str | None = None) -> dict:
+    """Periodic orbit by shooting: multipliers, stability, impact sequence; figures."""
+    from geardyn.floquet import periodic_orbit
+    from geardyn.simulate import simulate
+
+    out = Path(out)
+    system = system_of(config, stiffness)
+    orb = periodic_orbit(system, omega, period, _guess(system, omega, period))
+    ds = simulate(
+        system, omega=omega, transient=0, periods=period, samples_per_period=256, initial_state=orb.state
+    )
+    write_netcdf(ds, out / "orbit.nc")
+    plots.save(
+        plots.plot_multipliers({f"P-{period}, Ω = {omega:g}": orb.multipliers}), out / "multipliers.png"
+    )
+    plots.save(plots.plot_phase_portrait(ds), out / "orbit_phase_portrait.png")
+    return {**orb.summary(), "files": sorted(p.name for p in out.iterdir())}
+
+
+def continuation(
+    config: dict,
+    out: Path,
+    omega_start: float,
+    omega_end: float,
+    period: int = 1,
+    stiffness: str | None = None,
+    step: float = 1e-3,
+    switch: bool = True,
+    sweep_points: int = 201,
+    threads: int | None = None,
+) -> dict:
+    """Continuation from Ω_start to Ω_end: branches, bifurcation points, figures over a sweep."""
+    from geardyn.floquet import continue_orbit
+    from geardyn.sweep import bifurcation as sweep
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    system = system_of(config, stiffness)
+    branches = continue_orbit(
+        system,
+        (omega_start, omega_end),
+        period,
+        _guess(system, omega_start, period),
+        step=step,
+        switch_period_doubling=switch,
+    )
+    lo, hi = sorted((omega_start, omega_end))
+    bf = sweep(
+        system,
+        np.linspace(lo, hi, sweep_points),
+        transient=500,
+        record=100,
+        lyapunov_periods=200,
+        threads=threads,
+    )
+    write_netcdf(bf, out / "bifurcation.nc")
+    for k, br in enumerate(branches):
+        write_netcdf(br.to_dataset(system), out / f"branch_{k}_P{br.period}.nc")
+    plots.save(plots.plot_branches(branches, bf), out / "branches.png")
+    points = [
+        {
+            "kind": p.kind,
+            "omega": p.omega,
+            "branch": k,
+            "period": br.period,
+            "note": p.note,
+            "multipliers_abs": np.abs(p.multipliers).tolist(),
+        }
+        for k, br in enumerate(branches)
+        for p in br.points
+    ]
+    mults = {
+        f"{p['kind']} Ω={p['omega']:.5f}": branches[p["branch"]].points[i].multipliers
+        for i, p in enumerate([q for q in points if q["branch"] == 0][:4])
+    }
+    if mults:
+        plots.save(plots.plot_multipliers(mults), out / "multipliers_at_bifurcations.png")
+    return {
+        "bifurcations": points,
+        "branches": [{"period": b.period, "points": len(b.omega), "stopped": b.stopped} for b in branches],
+        "files": sorted(p.name for p in out.iterdir()),
+    }

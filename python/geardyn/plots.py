@@ -331,3 +331,103 @@ def plot_bifurcation(datasets: dict, direction: str = "up", variable: str = "sec
     if overlay:
         ax2.legend(fontsize=8)
     return fig
+
+
+# -- periodic orbits and continuation -------------------------------------------------------------
+def plot_multipliers(multipliers: dict):
+    """Floquet multipliers in the complex plane with the unit circle (label → array)."""
+    fig, ax = figure(4.4, 4.2)
+    t = np.linspace(0, 2 * np.pi, 400)
+    ax.plot(np.cos(t), np.sin(t), color="0.5", lw=0.8, label="unit circle")
+    for (label, mu), m in zip(multipliers.items(), ["o", "s", "^", "D", "v"]):
+        mu = np.asarray(mu)
+        ax.plot(mu.real, mu.imag, m, ls="none", ms=5, mfc="none", label=label)
+    ax.set_aspect("equal")
+    ax.set_xlabel("Re μ")
+    ax.set_ylabel("Im μ")
+    ax.set_title("Floquet multipliers")
+    legend_below(ax, ncols=2)
+    return fig
+
+
+def plot_branches(branches, bifurcation_ds=None, direction: str = "up"):
+    """Continuation branches (max δ over the orbit vs Ω; stable solid, unstable dashed;
+    bifurcation points marked) over the brute-force diagram, and below it the largest Lyapunov
+    exponent: from the sweep (aperiodic values) and ln|μ_max|/n along the branches."""
+    with plt.rc_context(STYLE):
+        fig, (ax, ax2) = plt.subplots(
+            2,
+            1,
+            figsize=(6.8, 5.8),
+            sharex=True,
+            layout="constrained",
+            gridspec_kw={"height_ratios": [3, 1.3]},
+        )
+    bm = 1e6
+    if bifurcation_ds is not None:
+        sub = bifurcation_ds.sel(direction=direction)
+        x = sub.omega.values
+        y = sub.section_delta.values * bm
+        ax.scatter(
+            np.broadcast_to(x[:, None], y.shape).ravel(),
+            y.ravel(),
+            s=0.5,
+            color="0.6",
+            lw=0,
+            label="brute force (stroboscopic δ)",
+        )
+        lam = sub.lyapunov.values
+        ax2.plot(x, lam, ".", ms=2.5, color="0.4", label="sweep (tangent flow)")
+    markers = {
+        "period_doubling": ("v", "tab:red"),
+        "fold": ("s", "tab:green"),
+        "neimark_sacker": ("D", "tab:purple"),
+        "grazing": ("x", "k"),
+    }
+    labelled = set()
+    for k, br in enumerate(branches):
+        om = np.asarray(br.omega)
+        if om.size == 0:
+            continue
+        md = np.asarray(br.max_delta)
+        stable = np.asarray(br.stable)
+        color = f"C{k % 10}"
+        for part, ls in ((stable, "-"), (~stable, "--")):
+            ax.plot(
+                om,
+                np.where(part, md, np.nan) * br_scale(branches, bifurcation_ds),
+                ls=ls,
+                color=color,
+                lw=1.3,
+                label=f"P-{br.period} branch" if ls == "-" else None,
+            )
+        lam = np.log(np.max(np.abs(np.asarray(br.multipliers)), axis=1)) / br.period
+        ax2.plot(om, np.where(stable, lam, np.nan), "-", color=color, lw=1.0)
+        for p in br.points:
+            m, c = markers[p.kind]
+            i = int(np.argmin(np.abs(om - p.omega)))
+            ax.plot(
+                p.omega,
+                md[i] * br_scale(branches, bifurcation_ds),
+                m,
+                color=c,
+                ms=7,
+                mfc="none",
+                mew=1.4,
+                label=p.kind.replace("_", " ") if p.kind not in labelled else None,
+            )
+            labelled.add(p.kind)
+    ax.set_ylabel("δ (µm): orbit maximum / section points")
+    ax.set_title("Continuation of periodic orbits over the brute-force diagram")
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False, fontsize=8, markerscale=1.2)
+    ax2.axhline(0, color="0.5", lw=0.6)
+    ax2.set_ylabel("λ₁ (1/mesh period)")
+    ax2.set_xlabel("dimensionless mesh frequency Ω")
+    return fig
+
+
+def br_scale(branches, ds) -> float:
+    """Branch max δ is dimensionless (over b); plot it in µm like the section."""
+    if ds is None:
+        return 1.0
+    return ds.attrs["half_backlash_m"] * 1e6
