@@ -7,8 +7,9 @@ RUST_SOURCES := Cargo.toml $(wildcard Cargo.lock) $(shell find crates -name '*.r
 
 .PHONY: demo test validate bench lint clean
 
+# The main job: reproduce the paper on the built-in preset (report/index.html, report/README.md).
 demo: $(STAMP)
-	$(BIN)/geardyn tvms --preset chen2026 --out out/tvms
+	$(BIN)/geardyn paper --preset chen2026 --out report
 
 test: $(STAMP)
 	cargo test -q --release -p geardyn-core

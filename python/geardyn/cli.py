@@ -347,7 +347,8 @@ def calibrate(
         result,
         as_json,
         [
-            f"best objective J = {b['objective']:.4f} after {result['evaluations']} evaluations (seed {seed})",
+            f"best objective J = {b['objective']:.4f} after {result['evaluations']} evaluations "
+            f"(seed {seed})",
             *[f"  {k} = {v:.6g}" for k, v in b["params"].items()],
             f"  sequence score {b['sequence_score']:.3f}; disengagement P-1 {b['d_p1']:.3f}, "
             f"P-2 {b['d_p2']:.3f}, chaos {b['d_chaos']:.3f}",

@@ -132,7 +132,8 @@ def periodic_orbit(
         x = initial_state_of(system, guess)
     n = len(x)
     scale = max(1.0, float(np.max(np.abs(x))))
-    for it in range(1, max_iter + 1):
+    it = 0
+    for it in range(1, max_iter + 1):  # noqa: B007 (reported as the iteration count)
         px, m, raw = flow(system, omega, x, period, tol=solver)
         g = px - x
         res = float(np.max(np.abs(g))) / scale

@@ -50,6 +50,7 @@ class Resolution:
     response_periods: int = 100
     rk4_points: int = 201
     rk4_steps: int = 128
+    continuation_step: float = 1e-3
 
     @classmethod
     def quick(cls) -> Resolution:
@@ -168,7 +169,8 @@ def stiffness_part(rep: Report, config: dict) -> str:
     steps = ", ".join(f"μ = {m}: {v:.3e} N/m" for m, v in s["pitch_step"].items())
     return (
         f"Contact ratio {s['contact_ratio']:.6f}; mean {s['mean_stiffness']:.5e} N/m; pitch-point steps "
-        f"{steps}.\n\n![Fig. 4](data/tvms/fig4_tvms_mu.png)\n\n![Fig. 5](data/tvms/fig5_dtvms_vs_fttvms.png)\n\n"
+        f"{steps}.\n\n![Fig. 4](data/tvms/fig4_tvms_mu.png)\n\n"
+        "![Fig. 5](data/tvms/fig5_dtvms_vs_fttvms.png)\n\n"
         f"![components](data/tvms/tvms_components.png)\n\nTable 2, ours beside the paper's:\n\n{table2}"
     )
 
@@ -355,6 +357,27 @@ def responses_part(rep: Report, config: dict, res: Resolution) -> str:
     md.append(
         _md_table(["Ω", "stiffness", "disengagement ratio", "distinct Poincaré points", "max F [N]"], rows)
     )
+    for om, where, periods in (
+        (0.992, "Figs. 7, 8 (100 steady periods)", res.response_periods),
+        (0.950, "Fig. 9a", None),
+        (0.967, "Fig. 9b", None),
+        (0.971, "Fig. 9c", None),
+        (0.973, "Figs. 9d, 10a", None),
+        (0.981, "Fig. 10c", None),
+    ):
+        ours = ", ".join(
+            f"{m.upper()} {jobs.distinct_points(sims[(m, om)].strobe_delta.values)} Poincaré "
+            f"points, disengagement {100 * sims[(m, om)].attrs['disengagement_ratio']:.1f} %"
+            for m in ("dtvms", "fttvms")
+            if (m, om) in sims
+        )
+        rep.compare(
+            f"phase portrait / Poincaré point Ω = {om:.3f}",
+            "shown",
+            ours,
+            where,
+            f"{periods or res.response_periods} recorded periods",
+        )
     f_d, f_f = float(sims[("dtvms", 0.992)].mesh_force.max()), float(sims[("fttvms", 0.992)].mesh_force.max())
     rep.compare(
         "peak dynamic mesh force at Ω = 0.992, DTVMS vs FTTVMS [N]",
@@ -386,6 +409,13 @@ def disengagement_part(rep: Report, config: dict, bif: dict, res: Resolution) ->
         if idx.size == 0:
             rows.append([name, PAPER[key], None, None, "not found in our diagram"])
             ours[name] = None
+            rep.compare(
+                f"disengagement ratio, {name} [%]",
+                PAPER[key],
+                None,
+                "Fig. 11 / Sect. 3.3",
+                "this motion does not occur in our DTVMS diagram",
+            )
             continue
         i = idx[idx.size // 2]  # a representative value: the middle of the state's values
         if name in ("quasi-periodic", "chaotic"):
@@ -410,6 +440,7 @@ def disengagement_part(rep: Report, config: dict, bif: dict, res: Resolution) ->
             "Fig. 11 / Sect. 3.3",
             f"Ω = {omega[i]:.4f}, {how}",
         )
+    rep.compare("steady periods used for aperiodic statistics", 100_000, res.aperiodic_periods, "Sect. 3.3")
     _write_csv(
         rep.out / "data" / "disengagement_by_state.csv",
         ["state", "paper_percent", "geardyn_percent", "omega", "basis"],
@@ -486,7 +517,74 @@ def findings_part(rep: Report, config: dict, bif: dict, res: Resolution, threads
         "the dataset keeps both (`direction`).\n\n"
         + rep.figure("finding_hysteresis", plots.plot_bifurcation({"up sweep": up, "down sweep": dn}))
     )
+    # 4. exact bifurcation points by continuation, against the brute-force intervals
+    md.append(continuation_finding(rep, config, bif, res))
     return "\n\n".join(md)
+
+
+def continuation_finding(rep: Report, config: dict, bif: dict, res: Resolution) -> str:
+    from geardyn.floquet import continue_orbit, periodic_orbit
+
+    system = jobs.system_of(config, "dtvms")
+    d = bif["dtvms"].sel(direction="up")
+    omega, motion = d.omega.values, d.motion.values
+    p1 = np.flatnonzero(motion == "P-1")
+    if p1.size == 0:
+        return "**4. Continuation.** No P-1 motion in the diagram to start a branch from."
+    i = int(p1[0])
+    try:
+        start = periodic_orbit(system, float(omega[i]), 1, d.final_state.values[i])
+        branches = continue_orbit(
+            system,
+            (float(omega[i]), 1.0),
+            1,
+            start.state,
+            step=res.continuation_step,
+            switch_period_doubling=True,
+        )
+    except RuntimeError as exc:
+        return f"**4. Continuation.** The branch could not be followed: {exc}"
+    runs = intervals(bif["dtvms"], "up")
+    rows = []
+    for br in branches:
+        for p in br.points:
+            inside = next(
+                ((a.end, b.start) for a, b in zip(runs, runs[1:]) if a.end <= p.omega <= b.start), None
+            )
+            rows.append(
+                [
+                    p.kind.replace("_", " "),
+                    f"{p.omega:.8f}",
+                    f"P-{br.period}",
+                    f"({inside[0]:.4f}, {inside[1]:.4f})" if inside else "within a run",
+                ]
+            )
+            if p.kind == "period_doubling":
+                rep.compare(
+                    f"period doubling by continuation (P-{br.period} branch)",
+                    "interval only",
+                    float(p.omega),
+                    "Fig. 6a",
+                    "refined to 1e-8 in Ω; brute-force interval "
+                    + (f"({inside[0]:.4f}, {inside[1]:.4f})" if inside else "—"),
+                )
+    for k, br in enumerate(branches):
+        write_netcdf(br.to_dataset(system), rep.out / "data" / f"branch_{k}_P{br.period}.nc")
+    _write_csv(
+        rep.out / "data" / "continuation_points.csv",
+        ["kind", "omega", "branch", "brute_force_interval"],
+        rows,
+    )
+    fig = plots.plot_branches(branches, bif["dtvms"])
+    return (
+        "**4. Exact bifurcation points.** The paper locates bifurcations only as intervals of a brute-force "
+        "sweep. Continuation of the P-1 orbit (shooting with the saltation-corrected monodromy matrix, "
+        "pseudo-arclength through folds) finds them exactly; each lies in the brute-force interval where "
+        "the period changes (or explains a jump: a fold ends the branch):\n\n"
+        + _md_table(["bifurcation", "Ω", "branch", "brute-force interval"], rows)
+        + "\n\n"
+        + rep.figure("finding_continuation", fig)
+    )
 
 
 def _runs_of(x, mask):
