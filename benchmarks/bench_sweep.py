@@ -38,15 +38,25 @@ def main() -> dict:
     print("| run | wall [s] | per mesh period [µs] | ratio |")
     print("|---|---|---|---|")
     print(f"| geardyn, 2 threads | {t[2]:.1f} | {1e6 * t[2] / periods:.1f} | 1 |")
-    print(f"| geardyn, 1 thread | {t[1]:.1f} | {1e6 * t[1] / periods:.1f} | speed-up 2 vs 1 thread: "
-          f"{t[1] / t[2]:.2f}× |")
-    print(f"| scipy solve_ivp (extrapolated from 5 values × 40 periods) | {scipy_total:.0f} | "
-          f"{1e6 * per_period_scipy:.0f} | {scipy_total / t[2]:.0f}× geardyn (2 threads) |")
-    print(f"\n{len(grid)} values × {kw['transient']} + {kw['record']} periods = {periods:,} mesh periods; "
-          f"{aperiodic} aperiodic values got a {kw['lyapunov_periods']}-period tangent-flow Lyapunov "
-          "exponent (geardyn only). Targets: ≤ 20 s with 2 threads, speed-up ≥ 1.8×.")
-    return {"wall_2_threads_s": t[2], "wall_1_thread_s": t[1], "speedup": t[1] / t[2],
-            "scipy_extrapolated_s": scipy_total}
+    print(
+        f"| geardyn, 1 thread | {t[1]:.1f} | {1e6 * t[1] / periods:.1f} | speed-up 2 vs 1 thread: "
+        f"{t[1] / t[2]:.2f}× |"
+    )
+    print(
+        f"| scipy solve_ivp (extrapolated from 5 values × 40 periods) | {scipy_total:.0f} | "
+        f"{1e6 * per_period_scipy:.0f} | {scipy_total / t[2]:.0f}× geardyn (2 threads) |"
+    )
+    print(
+        f"\n{len(grid)} values × {kw['transient']} + {kw['record']} periods = {periods:,} mesh periods; "
+        f"{aperiodic} aperiodic values got a {kw['lyapunov_periods']}-period tangent-flow Lyapunov "
+        "exponent (geardyn only). Targets: ≤ 20 s with 2 threads, speed-up ≥ 1.8×."
+    )
+    return {
+        "wall_2_threads_s": t[2],
+        "wall_1_thread_s": t[1],
+        "speedup": t[1] / t[2],
+        "scipy_extrapolated_s": scipy_total,
+    }
 
 
 if __name__ == "__main__":

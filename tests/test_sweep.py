@@ -236,3 +236,45 @@ def test_parameter_sweep_and_contact_loss_section(paper):
 def test_bad_sweep_input_refused(paper, kwargs, match):
     with pytest.raises(ValueError, match=match):
         bifurcation(paper, **kwargs)
+
+
+def test_unbroken_continuation_equals_one_chain_and_resumes(paper, tmp_path):
+    """The default (one chain per direction, run in segments) equals a single core chain, with
+    any segment size, and an interrupted run resumes to the same dataset."""
+    grid = np.linspace(0.95, 1.0, 11)
+    kw = dict(transient=80, record=32, direction="both", lyapunov_periods=20, threads=2)
+    one = bifurcation(paper, grid, segment=100, **kw)
+    cut = bifurcation(paper, grid, segment=3, **kw)
+    for v in ("section_state", "motion_code", "disengagement_ratio", "lyapunov", "final_state"):
+        np.testing.assert_array_equal(one[v].values, cut[v].values, err_msg=v)
+    # a single chain in the core, by hand, for the up direction
+    raw = _core.sweep_points(
+        [paper.core] * 11,
+        list(grid),
+        paper.static_state().tolist(),
+        {
+            "method": "dopri5",
+            "rtol": 1e-8,
+            "atol": 1e-10,
+            "transient": 80,
+            "periods": 32,
+            "continuation": True,
+            "chain_length": 11,
+            "lyapunov_periods": 20,
+            "period_tol": 1e-5,
+            "threads": 1,
+        },
+    )
+    np.testing.assert_array_equal(one.final_state.sel(direction="up").values, raw["final_state"])
+    calls = []
+
+    def stop(done, total):
+        calls.append(done)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        bifurcation(paper, grid, segment=3, checkpoint=tmp_path / "cp", progress=stop, **kw)
+    resumed = bifurcation(paper, grid, segment=3, checkpoint=tmp_path / "cp", resume=True, **kw)
+    for v in cut.data_vars:
+        np.testing.assert_array_equal(cut[v].values, resumed[v].values, err_msg=v)

@@ -10,6 +10,8 @@ from geardyn.config import load_config
 from geardyn.geometry import Gear, GearPair
 from geardyn.simulate import simulate  # noqa: E402  (the function shadows its module name)
 from geardyn.stiffness import FourierFit, MeshStiffness, fourier_fit, mesh_stiffness
+from geardyn.maps import open_map, parameter_map, plot_parameter_map
+from geardyn.sweep import bifurcation
 from geardyn.system import GearBearingSystem
 
 __version__ = "0.1.0"
@@ -23,6 +25,10 @@ __all__ = [
     "GeardynError",
     "IntegrationError",
     "MeshStiffness",
+    "bifurcation",
+    "open_map",
+    "parameter_map",
+    "plot_parameter_map",
     "fourier_fit",
     "load_config",
     "mesh_stiffness",

@@ -424,3 +424,6 @@ def continue_(
 
 def main() -> None:  # pragma: no cover - console entry
     app()
+
+
+import geardyn.cli_map  # noqa: E402, F401  (registers `geardyn map`)

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import logging
 import math
-from collections import Counter
 from pathlib import Path
 from typing import Annotated
 
@@ -56,12 +55,20 @@ def run_map(
     thread each); `scheduler` connects to a running cluster; neither: threads of this process."""
     from geardyn import plots
     from geardyn.maps import parameter_map, plot_parameter_map
+    from geardyn.sweep import motion_name
     from geardyn.system import GearBearingSystem
 
     if scheduler is not None and workers is not None:
         raise ValueError("give --scheduler ADDRESS or --workers N, not both")
     if workers is not None and workers < 1:
         raise ValueError(f"--workers must be ≥ 1, got {workers}")
+    try:
+        import dask.array  # noqa: F401  (the store's template)
+        import zarr  # noqa: F401
+    except ImportError:
+        raise ValueError(
+            "geardyn map writes a Zarr store: pip install -e .[distributed] (zarr>=3, dask)"
+        ) from None
     system = GearBearingSystem.from_config(config)
     store = Path(store)
     out = Path(out) if out is not None else store.parent
@@ -117,8 +124,10 @@ def run_map(
         y = "mu" if "mu" in others else others[0]
         fig = plot_parameter_map(ds, x=x, y=y, mark_y=mark_mu if y == "mu" else None)
         files.append(str(plots.save(fig, out / f"{store.stem}.png")))
-    data = ds.drop_dims("chunk").load()
-    motion = Counter(str(m) for m in data.motion.values.ravel())
+    # reduced without loading the whole map (a 10^7-point store is ~1 GB)
+    codes, counts = np.unique(ds.motion_code.where(ds.computed, -99).values, return_counts=True)
+    motion = {("not computed" if c == -99 else motion_name(c)): int(n) for c, n in zip(codes, counts)}
+    dr = ds.disengagement_ratio
     wall = ds.chunk_wall_time_s.values
     points = int(math.prod(ds.sizes[d] for d in dims))
     return {
@@ -131,13 +140,9 @@ def run_map(
         "executor": ds.attrs["executor"],
         "wall_time_s": float(ds.attrs["wall_time_s"]),
         "core_seconds_per_point": float(np.nansum(wall) / points),
-        "failed_points": int(data.failed.sum()),
+        "failed_points": int(ds.failed.sum()),
         "motion_counts": dict(sorted(motion.items())),
-        "disengagement_ratio": {
-            "min": float(data.disengagement_ratio.min()),
-            "max": float(data.disengagement_ratio.max()),
-            "mean": float(data.disengagement_ratio.mean()),
-        },
+        "disengagement_ratio": {"min": float(dr.min()), "max": float(dr.max()), "mean": float(dr.mean())},
         "inputs_fingerprint": ds.attrs["inputs_fingerprint"],
         "files": files,
     }

@@ -1,9 +1,13 @@
 """`gd.bifurcation`: sweeps over Ω (or any system parameter) in the Rust core, in parallel.
 
-The points are cut into chains of `chain_length` consecutive values; chains run in parallel
-in the core (rayon), and with continuation each value starts from the previous one's final
-state (each chain first warmed up on the `warmup` values before it). The layout depends only
-on the inputs, so results are bit-identical with any number of threads. Python only batches
+With continuation (the default) each direction is one unbroken chain: every value starts from
+the previous value's final state, as in a sweep by hand, and the up and down chains run in
+parallel in the core. The chain is integrated in segments of `segment` values (the state passed
+on exactly), so that progress is reported and an interrupted sweep resumes. Alternatively
+(`chain_length=L`, or no continuation) the values are cut into independent chains of L values
+that run in parallel (rayon), each warmed up on the `warmup` values before it — faster on many
+cores, at the price of restarts at the chain boundaries where attractors coexist. The layout
+depends only on the inputs, so results are bit-identical with any number of threads. Python only batches
 chains, to report progress and to checkpoint: an interrupted sweep keeps every finished chain
 and `resume=True` continues it.
 """
@@ -81,7 +85,8 @@ def bifurcation(
     rtol: float = 1e-8,
     atol: float = 1e-10,
     lyapunov_periods: int = 200,
-    chain_length: int = 64,
+    chain_length: int | None = None,
+    segment: int = 16,
     warmup: int = 8,
     threads: int | None = None,
     initial_state=None,
@@ -111,7 +116,8 @@ def bifurcation(
     for name, v, lo in (
         ("transient", transient, 0),
         ("record", record, 4),
-        ("chain_length", chain_length, 1),
+        ("chain_length", 1 if chain_length is None else chain_length, 1),
+        ("segment", segment, 1),
         ("warmup", warmup, 0),
         ("lyapunov_periods", lyapunov_periods, 0),
         ("max_period", max_period, 1),
@@ -127,6 +133,10 @@ def bifurcation(
         order = np.argsort(pvalues, kind="stable")
         systems, omegas, pvalues = [systems[i] for i in order], omegas[order], np.asarray(pvalues)[order]
     y0 = initial_state_of(systems[0], initial_state)
+    # one unbroken chain per direction, run in segments (see the module docstring)
+    chained = bool(continuation) and chain_length is None
+    if chain_length is None:
+        chain_length = segment if chained else 64
     options = {
         **solver_options(method, rtol, atol, 256),
         "transient": int(transient),
@@ -139,6 +149,7 @@ def bifurcation(
         "lyapunov_periods": int(lyapunov_periods),
         "period_tol": max(1e3 * rtol, 1e-9),
         "max_period": int(max_period),
+        "unbroken": chained,
     }
     directions = ["up", "down"] if direction == "both" else [direction]
     key = _fingerprint(systems, omegas, {**options, "y0": y0.tolist(), "directions": directions})
@@ -153,6 +164,24 @@ def bifurcation(
     models = [cores[id(s)] for s in systems]
     total = n_chains * len(directions)
     t0 = time.perf_counter()
+    if chained:
+        _run_unbroken(
+            models,
+            omegas,
+            y0,
+            options,
+            directions,
+            n,
+            n_chains,
+            done,
+            threads,
+            checkpoint,
+            key,
+            progress,
+            total,
+            lambda: _dataset(done, systems[0], omegas, pname, pvalues, n, options),
+        )
+        directions = []  # done
     batch = 2 * threads
     for d in directions:
         order = np.arange(n) if d == "up" else np.arange(n)[::-1]
@@ -175,6 +204,65 @@ def bifurcation(
     ds.attrs["wall_time_s"] = time.perf_counter() - t0
     ds.attrs["threads"] = threads
     return ds
+
+
+def _run_unbroken(
+    models,
+    omegas,
+    y0,
+    options,
+    directions,
+    n,
+    n_segments,
+    done,
+    threads,
+    checkpoint,
+    key,
+    progress,
+    total,
+    dataset,
+) -> None:
+    """Each direction one chain with continuation, cut into segments: per core call, segment k
+    of every direction (one chain each, started from the state where segment k − 1 ended)."""
+    seg = options["chain_length"]
+    orders = {d: (np.arange(n) if d == "up" else np.arange(n)[::-1]) for d in directions}
+    state = {d: y0 for d in directions}
+    for k in range(n_segments):
+        a, b = k * seg, min((k + 1) * seg, n)
+        todo = [d for d in directions if k not in done[d]]
+        if todo:
+            m, w, starts = [], [], []
+            for d in todo:
+                idx = orders[d][a:b]
+                m += [models[i] for i in idx]
+                w += omegas[idx].tolist()
+                starts.append(state[d].tolist())
+            raw = _core.sweep_points(
+                m,
+                w,
+                y0.tolist(),
+                {**options, "chain_length": b - a, "threads": threads, "initial_states": starts},
+            )
+            for j, d in enumerate(todo):
+                _split_chains(
+                    {
+                        key_: v[j * (b - a) : (j + 1) * (b - a)]
+                        for key_, v in raw.items()
+                        if key_ in CHAIN_KEYS
+                    },
+                    k,
+                    k + 1,
+                    seg,
+                    n,
+                    done[d],
+                )
+            if checkpoint is not None:
+                _save_checkpoint(Path(checkpoint), key, done, dataset())
+        for d in directions:  # the state the next segment starts from (y0 after a failure)
+            last = done[d][k]
+            state[d] = y0 if last["error"][-1] else np.asarray(last["final_state"][-1])
+        if progress is not None:
+            progress(sum(len(v) for v in done.values()), total)
 
 
 def _runs(chains: list[int]) -> list[tuple[int, int]]:

@@ -3,7 +3,7 @@
 use crate::convert::{f64_of, item, opt_dict, pair_of, str_of, vec_of};
 use crate::to_py;
 use geardyn_core::analysis::classify::ClassifyOptions;
-use geardyn_core::analysis::sweep::{sweep, Section, SweepOptions, SweepValue, SECTION_LEAD};
+use geardyn_core::analysis::sweep::{sweep, Section, Starts, SweepOptions, SweepValue, SECTION_LEAD};
 use geardyn_core::mesh::{
     Chebyshev, ConstantStiffness, FourierStiffness, FrictionGeometry, Mesh, PairPiece, PairStiffness,
     PiecewiseStiffness, RectangularStiffness, Stiffness,
@@ -189,6 +189,7 @@ pub struct PyModel {
 fn sweep_form<const N: usize, const M: usize, F: Form<N>>(
     points: &[(&System, f64)],
     y0: &[f64],
+    per_chain: &[Vec<f64>],
     opts: &SweepOptions,
 ) -> geardyn_core::Result<Vec<SweepValue>>
 where
@@ -196,13 +197,21 @@ where
     for<'a> GearModel<'a, F>: geardyn_core::ode::OdeSystem<N>,
     for<'a> GearModel<'a, Tangent<F>>: geardyn_core::ode::OdeSystem<M>,
 {
-    let y0: [f64; N] = y0.try_into().map_err(|_| {
-        Error::invalid(
-            "initial_state",
-            format!("needs {N} values for the {} form, got {}", F::NAME, y0.len()),
-        )
-    })?;
-    sweep::<N, M, F>(points, &y0, opts)
+    let state = |v: &[f64]| -> geardyn_core::Result<[f64; N]> {
+        v.try_into().map_err(|_| {
+            Error::invalid(
+                "initial_state",
+                format!("needs {N} values for the {} form, got {}", F::NAME, v.len()),
+            )
+        })
+    };
+    let y0 = state(y0)?;
+    if per_chain.is_empty() {
+        sweep::<N, M, F>(points, Starts::All(&y0), opts)
+    } else {
+        let starts = per_chain.iter().map(|v| state(v)).collect::<geardyn_core::Result<Vec<_>>>()?;
+        sweep::<N, M, F>(points, Starts::PerChain(&starts), opts)
+    }
 }
 
 fn sweep_options_from(d: &Bound<'_, PyDict>) -> PyResult<SweepOptions> {
@@ -309,6 +318,8 @@ pub fn sweep_points<'py>(
         return Err(to_py(Error::invalid("models", "all points of a sweep must use the same form")));
     }
     let opts = sweep_options_from(options)?;
+    let per_chain: Vec<Vec<f64>> =
+        options.get_item("initial_states")?.map(|v| v.extract()).transpose()?.unwrap_or_default();
     let n_state = models[0].get().state_len();
     let t0 = std::time::Instant::now();
     let values = py
@@ -316,9 +327,9 @@ pub fn sweep_points<'py>(
             let points: Vec<(&System, f64)> =
                 models.iter().map(|m| &m.get().system).zip(omegas.iter().copied()).collect();
             match form.as_str() {
-                "torsional" => sweep_form::<2, 6, Torsional>(&points, &initial_state, &opts),
-                "bearing3" => sweep_form::<6, 42, Bearing3>(&points, &initial_state, &opts),
-                _ => sweep_form::<8, 72, Bearing4>(&points, &initial_state, &opts),
+                "torsional" => sweep_form::<2, 6, Torsional>(&points, &initial_state, &per_chain, &opts),
+                "bearing3" => sweep_form::<6, 42, Bearing3>(&points, &initial_state, &per_chain, &opts),
+                _ => sweep_form::<8, 72, Bearing4>(&points, &initial_state, &per_chain, &opts),
             }
         })
         .map_err(to_py)?;

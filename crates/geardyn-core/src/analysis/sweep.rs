@@ -45,6 +45,14 @@ pub struct SweepOptions {
     pub chains: Option<(usize, usize)>,
 }
 
+/// Where each chain starts: all from one state (warmed up when continuing), or each from its
+/// own state (a caller continuing chains across calls; no warm-up).
+#[derive(Debug, Clone, Copy)]
+pub enum Starts<'a, const N: usize> {
+    All(&'a [f64; N]),
+    PerChain(&'a [[f64; N]]),
+}
+
 impl SweepOptions {
     pub fn validate(&self) -> Result<()> {
         self.sim.validate()?;
@@ -175,7 +183,7 @@ where
 /// Sweep the points (system, Ω); returns one value per point, in order.
 pub fn sweep<const N: usize, const M: usize, F: Form<N>>(
     points: &[(&System, f64)],
-    y0: &[f64; N],
+    starts: Starts<'_, N>,
     opts: &SweepOptions,
 ) -> Result<Vec<SweepValue>>
 where
@@ -197,9 +205,21 @@ where
             ))
         }
     };
-    let run_chain = |&(a, b): &(usize, usize)| -> Vec<SweepValue> {
+    if let Starts::PerChain(s) = starts {
+        if s.len() != chains.len() {
+            return Err(Error::invalid(
+                "initial_states",
+                format!("need one state per chain ({}), got {}", chains.len(), s.len()),
+            ));
+        }
+    }
+    let run_chain = |(k, &(a, b)): (usize, &(usize, usize))| -> Vec<SweepValue> {
+        let (y0, warm) = match starts {
+            Starts::All(y) => (y, true),
+            Starts::PerChain(s) => (&s[k], false),
+        };
         let mut state = *y0;
-        if opts.continuation && a > 0 {
+        if opts.continuation && a > 0 && warm {
             for &(sys, omega) in &points[a.saturating_sub(opts.warmup)..a] {
                 if let Ok(v) =
                     sweep_point::<N, M, F>(sys, omega, &state, &SweepOptions { lyapunov_periods: 0, ..*opts })
@@ -226,6 +246,7 @@ where
         .num_threads(opts.threads)
         .build()
         .map_err(|e| Error::invalid("threads", e.to_string()))?;
-    let results: Vec<Vec<SweepValue>> = pool.install(|| chains.par_iter().map(run_chain).collect());
+    let results: Vec<Vec<SweepValue>> =
+        pool.install(|| chains.par_iter().enumerate().map(run_chain).collect());
     Ok(results.into_iter().flatten().collect())
 }
