@@ -8,9 +8,9 @@ from geardyn._core import GeardynError, IntegrationError
 from geardyn._core import __version__ as _core_version
 from geardyn.config import load_config
 from geardyn.geometry import Gear, GearPair
+from geardyn.maps import open_map, parameter_map, plot_parameter_map
 from geardyn.simulate import simulate  # noqa: E402  (the function shadows its module name)
 from geardyn.stiffness import FourierFit, MeshStiffness, fourier_fit, mesh_stiffness
-from geardyn.maps import open_map, parameter_map, plot_parameter_map
 from geardyn.sweep import bifurcation
 from geardyn.system import GearBearingSystem
 

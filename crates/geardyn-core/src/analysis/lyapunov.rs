@@ -61,6 +61,7 @@ where
 /// equations (jumps at every contact event, see `model::tangent`), re-orthonormalise Q by
 /// modified Gram–Schmidt and accumulate ln r_ii. The first `burn_in` periods only align the
 /// basis (their stretching is not averaged), which removes the O(1/K) bias of the start.
+#[allow(clippy::needless_range_loop)]
 pub fn spectrum<const N: usize, const M: usize, F: Form<N>>(
     system: &System,
     omega: f64,
