@@ -20,7 +20,8 @@ from bench_dynamics import ScipyGearBearing  # noqa: E402
 def main() -> dict:
     system = gd.GearBearingSystem.from_preset("chen2026")
     grid = np.linspace(0.95, 1.0, 1001)
-    kw = dict(transient=500, record=200, direction="up", lyapunov_periods=200)
+    # independent chains of 64 values (each warmed up on the 8 before it): parallel on 2 cores
+    kw = dict(transient=500, record=200, direction="up", lyapunov_periods=200, chain_length=64)
     t = {}
     for threads in (2, 1):
         t0 = time.perf_counter()

@@ -241,3 +241,14 @@ def test_inconsistent_stiffness_data_refused(paper):
 def test_forced_failure_reports_time_and_state(paper):
     with pytest.raises(gd.IntegrationError, match=r"integration failed at t = .*state = \["):
         gd.simulate(paper, omega=0.97, transient=10, periods=10, max_steps=100)
+
+
+def test_sampled_delta_is_the_state_minus_te_everywhere(paper):
+    """δ reported at every sample (period starts included) equals x + y1 − y2 − e(t) from the
+    sampled state and the analytic transmission error (regression: the sample at each period
+    start used the previous period's last interval, its TE table extrapolated to u = 0)."""
+    ds = gd.simulate(paper, omega=0.97, transient=0, periods=4, samples_per_period=16)
+    (order, amp, phase), = paper.dimensionless()["te"]
+    omega_h = 0.97 * paper.natural_frequency
+    e = amp * paper.scale_length * np.cos(order * omega_h * ds.time.values + phase)
+    np.testing.assert_allclose(ds.delta.values, ds.x + ds.y1 - ds.y2 - e, rtol=0, atol=1e-12 * paper.scale_length)

@@ -336,6 +336,7 @@ where
                 }
             }
             self.next_sample = 0;
+            self.model.interval = self.model.mesh.interval_of(0.0);
             self.record_sample(0.0, &y);
             for k in 0..self.phases.len() - 1 {
                 let (u0, u1) = (self.phases[k], self.phases[k + 1]);
