@@ -278,3 +278,12 @@ def test_unbroken_continuation_equals_one_chain_and_resumes(paper, tmp_path):
     resumed = bifurcation(paper, grid, segment=3, checkpoint=tmp_path / "cp", resume=True, **kw)
     for v in cut.data_vars:
         np.testing.assert_array_equal(cut[v].values, resumed[v].values, err_msg=v)
+
+
+def test_dominant_runs_drop_isolated_values():
+    from geardyn.analysis import Interval, dominant
+
+    runs = [Interval("P-1", 0.95, 0.955, 100), Interval("quasi-periodic", 0.9551, 0.9551, 1),
+            Interval("P-1", 0.9552, 0.956, 10), Interval("P-2", 0.9561, 0.965, 80)]
+    assert [(r.motion, r.start, r.end, r.count) for r in dominant(runs)] == [
+        ("P-1", 0.95, 0.956, 110), ("P-2", 0.9561, 0.965, 80)]

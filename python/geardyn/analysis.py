@@ -38,6 +38,20 @@ def intervals(ds, direction: str = "up", min_count: int = 1) -> list[Interval]:
     return runs
 
 
+def dominant(runs: list[Interval], min_count: int = 3) -> list[Interval]:
+    """The runs of at least `min_count` values, neighbours of equal class merged: isolated
+    values next to a bifurcation (where the transient decays too slowly to classify) dropped."""
+    out: list[Interval] = []
+    for r in runs:
+        if r.count < min_count:
+            continue
+        if out and out[-1].motion == r.motion:
+            last = out.pop()
+            r = Interval(r.motion, last.start, r.end, last.count + r.count)
+        out.append(r)
+    return out
+
+
 def format_intervals(runs: list[Interval]) -> str:
     return "\n".join(str(r) for r in runs)
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from geardyn import jobs, plots
-from geardyn.analysis import intervals
+from geardyn.analysis import dominant, intervals
 from geardyn.io import write_netcdf
 
 # the paper's values (geardyn/data/paper_reported_results.md), keyed for the comparison table
@@ -253,7 +253,8 @@ def bifurcation_part(rep: Report, config: dict, res: Resolution, threads) -> tup
         + "; ".join(f"{a} {b}" for a, b in PAPER_INTERVALS_FTTVMS)
         + "."
     )
-    d, f = runs["dtvms"], runs["fttvms"]
+    # compare on the dominant runs (≥ 3 values): single values next to a bifurcation are noise
+    d, f = dominant(runs["dtvms"]), dominant(runs["fttvms"])
     first_nonp1 = next((r for r in d if r.motion != "P-1"), None)
     p2 = _first(d, "P-2")
     rep.compare(
