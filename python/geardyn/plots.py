@@ -250,7 +250,7 @@ def plot_spectrum(ds, variable: str = "delta", max_order: float = 3.0, ax=None, 
     sel = f <= max_order
     scale, unit = (MICRO, "µm") if variable == "delta" else (1.0, ds[variable].attrs.get("units", ""))
     ax.plot(f[sel], a[sel] * scale, lw=1.0, label=label)
-    ax.set_xlabel("frequency (orders of the mesh frequency)")
+    ax.set_xlabel("frequency (mesh orders)")
     ax.set_ylabel(f"amplitude of {variable} ({unit})")
     ax.set_yscale("log")
     if own:

@@ -293,7 +293,10 @@ def _write_csv(path: Path, header, rows) -> None:
         w.writerows(rows)
 
 
-def responses_part(rep: Report, config: dict, res: Resolution) -> str:
+def responses_part(rep: Report, config: dict, res: Resolution, bif: dict) -> str:
+    """Responses on the attractors of the up sweep (Fig. 6): each run starts from the sweep's
+    final state at the nearest Ω, so a figure shows the motion the diagram shows."""
+    from geardyn.floquet import orbit_guess
     from geardyn.simulate import simulate
 
     sims = {}
@@ -307,6 +310,7 @@ def responses_part(rep: Report, config: dict, res: Resolution) -> str:
                 transient=res.response_transient,
                 periods=res.response_periods,
                 samples_per_period=128,
+                initial_state=orbit_guess(bif[model], omega),
             )
             write_netcdf(ds, rep.out / "data" / f"response_{model}_{omega:.3f}.nc")
             sims[key] = ds
@@ -709,7 +713,7 @@ def build(config: dict, out: str | Path, quick: bool = False, threads: int | Non
     )
     bif_md, bif = timed("bifurcation diagrams", bifurcation_part, rep, config, res, threads)
     sections.append(("Bifurcation diagrams: Fig. 6", bif_md))
-    sections.append(("Responses: Figs. 7–10", timed("responses", responses_part, rep, config, res)))
+    sections.append(("Responses: Figs. 7–10", timed("responses", responses_part, rep, config, res, bif)))
     sections.append(
         (
             "Disengagement by motion state: Fig. 11",
