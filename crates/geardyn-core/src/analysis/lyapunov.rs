@@ -8,6 +8,19 @@ use crate::model::simulate::{simulate, Options};
 use crate::model::{Form, GearModel, System};
 use crate::ode::OdeSystem;
 
+/// The options of a single mesh period `n` of a run (no recording beyond the final state).
+fn one_period(sim: &Options, n: u64) -> Options {
+    Options {
+        transient: 0,
+        periods: 1,
+        samples_per_period: 0,
+        start_period: n,
+        record_events: false,
+        energy: false,
+        ..*sim
+    }
+}
+
 /// λ1 per mesh period (natural log) over `periods` periods from `y0`, separation renormalised
 /// to `d0` (Euclidean, dimensionless state) after every period.
 pub fn largest_two_trajectory<const N: usize, F: Form<N>>(
@@ -31,15 +44,7 @@ where
     }
     let mut sum = 0.0;
     for n in 0..periods {
-        let opts = Options {
-            transient: 0,
-            periods: 1,
-            samples_per_period: 0,
-            start_period: start_period + n,
-            record_events: false,
-            energy: false,
-            ..*sim
-        };
+        let opts = one_period(sim, start_period + n);
         let ya = simulate(&mut ma, &y, &opts)?.final_state;
         let zb = simulate(&mut mb, &z, &opts)?.final_state;
         let mut d2 = 0.0;
@@ -80,15 +85,7 @@ where
     let mut z: [f64; M] = with_identity::<N, M>(y0);
     let mut sums = vec![0.0; N];
     for n in 0..burn_in + periods {
-        let opts = Options {
-            transient: 0,
-            periods: 1,
-            samples_per_period: 0,
-            start_period: start_period + n,
-            record_events: false,
-            energy: false,
-            ..*sim
-        };
+        let opts = one_period(sim, start_period + n);
         let out = simulate(&mut model, &z, &opts)?;
         z.copy_from_slice(&out.final_state);
         // modified Gram–Schmidt on the columns of Φ (stored column-major after the state)

@@ -311,18 +311,24 @@ fn divergence_is_an_error_not_a_nan() {
     }
 }
 
-/// The tangent flow is linear in the carried vectors: a run from [y, Q] gives M·Q, with M the
-/// run from [y, I] — through impacts and saltations.
-#[test]
-fn tangent_flow_is_linear_in_the_initial_vectors() {
-    use super::tangent::{with_identity, Tangent};
+/// A bearing model with friction, transmission error and a rectangular TVMS (the paper's ε and
+/// pitch point), for the tangent-flow tests.
+fn friction_system() -> System {
     let mut p = params(0.1, 0.1, 0.2);
     p.mu = 0.1;
     p.arm_coef = [48.0, 3.0];
     let pairs = crate::mesh::equal_share_pairs(1.6456, 0.8737).unwrap();
     let fric = crate::mesh::FrictionGeometry::new(pairs, 0.0013, 0.0059, 0.0229).unwrap();
     let rect = RectangularStiffness::new(1.2, 0.8, 0.6456).unwrap();
-    let sys = System::new(p, Mesh::new(Stiffness::Rectangular(rect), Some(fric)).unwrap()).unwrap();
+    System::new(p, Mesh::new(Stiffness::Rectangular(rect), Some(fric)).unwrap()).unwrap()
+}
+
+/// The tangent flow is linear in the carried vectors: a run from [y, Q] gives M·Q, with M the
+/// run from [y, I] — through impacts and saltations.
+#[test]
+fn tangent_flow_is_linear_in_the_initial_vectors() {
+    use super::tangent::{with_identity, Tangent};
+    let sys = friction_system();
     let y = [0.0, 0.0, 1.2, 0.0, 0.0, 0.0];
     let opts = Options { periods: 2, method: tight(), ..Options::default() };
     let mut m = GearModel::<Tangent<Bearing3>>::new(&sys, 0.95).unwrap();
@@ -350,13 +356,7 @@ fn tangent_flow_is_linear_in_the_initial_vectors() {
 #[test]
 fn spectrum_matches_manual_qr() {
     use super::tangent::{with_identity, Tangent};
-    let mut p = params(0.1, 0.1, 0.2);
-    p.mu = 0.1;
-    p.arm_coef = [48.0, 3.0];
-    let pairs = crate::mesh::equal_share_pairs(1.6456, 0.8737).unwrap();
-    let fric = crate::mesh::FrictionGeometry::new(pairs, 0.0013, 0.0059, 0.0229).unwrap();
-    let rect = RectangularStiffness::new(1.2, 0.8, 0.6456).unwrap();
-    let sys = System::new(p, Mesh::new(Stiffness::Rectangular(rect), Some(fric)).unwrap()).unwrap();
+    let sys = friction_system();
     let y0 = [0.0, 0.0, 1.2, 0.0, 0.0, 0.0];
     let opts = Options { method: tight(), ..Options::default() };
     let sp = crate::analysis::lyapunov::spectrum::<6, 42, Bearing3>(&sys, 0.95, &y0, 0, 0, 2, &opts).unwrap();
