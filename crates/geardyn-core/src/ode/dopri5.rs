@@ -10,7 +10,7 @@
 #![allow(clippy::needless_range_loop)] // fixed-size arrays, several operands per index
 
 use super::{
-    bad_limit, check_cut, check_dim, integration_error, DenseSegment, Limits, OdeSystem, Stats, Status,
+    bad_limit, check_dim, cut_step, integration_error, DenseSegment, Limits, OdeSystem, Stats, Status,
     Stepper, Tolerances,
 };
 use crate::error::{Error, Result};
@@ -434,17 +434,7 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
     }
 
     fn truncate(&mut self, t_cut: f64) -> Result<()> {
-        check_cut(t_cut, self.seg.t0(), self.t)?;
-        if t_cut != self.t {
-            let mut y = [0.0; N];
-            self.seg.eval(t_cut, &mut y);
-            self.t = t_cut;
-            self.y = y;
-            if self.status == Status::Ready {
-                self.status = Status::NeedRhs;
-            }
-        }
-        Ok(())
+        cut_step(&self.seg, t_cut, &mut self.t, &mut self.y, &mut self.status)
     }
 
     #[inline]

@@ -284,6 +284,26 @@ pub(crate) fn all_finite<const N: usize>(y: &[f64; N]) -> bool {
     probe == 0.0
 }
 
+/// The steppers' `truncate`: move (t, y) to the dense output at `t_cut`; the cached f is then
+/// stale, so a `Ready` stepper must re-evaluate it before its next step.
+pub(crate) fn cut_step<const N: usize>(
+    seg: &DenseSegment<N>,
+    t_cut: f64,
+    t: &mut f64,
+    y: &mut [f64; N],
+    status: &mut Status,
+) -> Result<()> {
+    check_cut(t_cut, seg.t0(), *t)?;
+    if t_cut != *t {
+        seg.eval(t_cut, y);
+        *t = t_cut;
+        if *status == Status::Ready {
+            *status = Status::NeedRhs;
+        }
+    }
+    Ok(())
+}
+
 /// Validation shared by the steppers' `truncate`.
 pub(crate) fn check_cut(t_cut: f64, t_prev: f64, t: f64) -> Result<()> {
     if t_cut >= t_prev && t_cut <= t {

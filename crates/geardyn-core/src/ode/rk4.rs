@@ -6,7 +6,7 @@
 #![allow(clippy::needless_range_loop)] // fixed-size arrays, several operands per index
 
 use super::{
-    all_finite, bad_limit, check_cut, check_dim, integration_error, DenseSegment, Limits, OdeSystem, Stats,
+    all_finite, bad_limit, check_dim, cut_step, integration_error, DenseSegment, Limits, OdeSystem, Stats,
     Status, Stepper,
 };
 use crate::error::{Error, Result};
@@ -218,17 +218,7 @@ impl<const N: usize> Stepper<N> for Rk4<N> {
     }
 
     fn truncate(&mut self, t_cut: f64) -> Result<()> {
-        check_cut(t_cut, self.seg.t0(), self.t)?;
-        if t_cut != self.t {
-            let mut y = [0.0; N];
-            self.seg.eval(t_cut, &mut y);
-            self.t = t_cut;
-            self.y = y;
-            if self.status == Status::Ready {
-                self.status = Status::NeedRhs;
-            }
-        }
-        Ok(())
+        cut_step(&self.seg, t_cut, &mut self.t, &mut self.y, &mut self.status)
     }
 
     #[inline]
