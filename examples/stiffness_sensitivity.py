@@ -20,7 +20,8 @@ def mean(**overrides):
 
 
 def row(label, a0):
-    return f"| {label} | {a0 / 1e8:.4f} | {100 * (a0 / ISO_MEAN - 1):+.1f} % | {100 * (a0 / PAPER_A0 - 1):+.1f} % |"
+    vs_iso, vs_paper = 100 * (a0 / ISO_MEAN - 1), 100 * (a0 / PAPER_A0 - 1)
+    return f"| {label} | {a0 / 1e8:.4f} | {vs_iso:+.1f} % | {vs_paper:+.1f} % |"
 
 
 print("| bores r_int (pinion, gear) [mm] | h_f (pinion, gear) | a0 [1e8 N/m] | vs ISO c_γα·L | vs paper a0 |")

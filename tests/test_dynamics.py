@@ -251,4 +251,5 @@ def test_sampled_delta_is_the_state_minus_te_everywhere(paper):
     (order, amp, phase), = paper.dimensionless()["te"]
     omega_h = 0.97 * paper.natural_frequency
     e = amp * paper.scale_length * np.cos(order * omega_h * ds.time.values + phase)
-    np.testing.assert_allclose(ds.delta.values, ds.x + ds.y1 - ds.y2 - e, rtol=0, atol=1e-12 * paper.scale_length)
+    expected = ds.x + ds.y1 - ds.y2 - e
+    np.testing.assert_allclose(ds.delta.values, expected, rtol=0, atol=1e-12 * paper.scale_length)

@@ -124,7 +124,8 @@ def test_meissner_multipliers_closed_form(paper):
 
 
 def test_stable_orbit_lyapunov_equals_floquet(paper):
-    guess = fq.orbit_guess(bifurcation(paper, [0.95], transient=500, record=16, lyapunov_periods=0), 0.95)
+    # from the static state the motion at 0.95 is transiently chaotic for ~2000 periods
+    guess = fq.orbit_guess(bifurcation(paper, [0.95], transient=3000, record=16, lyapunov_periods=0), 0.95)
     orbit = fq.periodic_orbit(paper, 0.95, 1, guess)
     assert orbit.stable and orbit.residual < 1e-10
     lyap = fq.lyapunov(

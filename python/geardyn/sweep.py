@@ -258,9 +258,9 @@ def _run_unbroken(
                 )
             if checkpoint is not None:
                 _save_checkpoint(Path(checkpoint), key, done, dataset())
-        for d in directions:  # the state the next segment starts from (y0 after a failure)
-            last = done[d][k]
-            state[d] = y0 if last["error"][-1] else np.asarray(last["final_state"][-1])
+        for d in directions:  # the next segment starts from the last final state (y0 after a failure)
+            last = np.asarray(done[d][k]["final_state"][-1])
+            state[d] = last if np.isfinite(last).all() else y0
         if progress is not None:
             progress(sum(len(v) for v in done.values()), total)
 

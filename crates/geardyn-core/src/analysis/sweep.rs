@@ -114,6 +114,33 @@ where
     for<'a> GearModel<'a, F>: OdeSystem<N>,
     for<'a> GearModel<'a, Tangent<F>>: OdeSystem<M>,
 {
+    let mut p = trajectory_point::<N, F>(system, omega, y0, opts)?;
+    add_lyapunov::<N, M, F>(&mut p, system, omega, opts)?;
+    Ok(p.value)
+}
+
+/// A point whose trajectory is done, with the stroboscopic rows its classification needs.
+struct Point {
+    value: SweepValue,
+    strobe: Vec<f64>,
+}
+
+impl Point {
+    fn needs_lyapunov(&self, opts: &SweepOptions) -> bool {
+        opts.lyapunov_periods > 0 && !matches!(self.value.motion, Motion::Periodic(_) | Motion::Unresolved)
+    }
+}
+
+/// Integrate, cut the section and classify without the Lyapunov exponent.
+fn trajectory_point<const N: usize, F: Form<N>>(
+    system: &System,
+    omega: f64,
+    y0: &[f64; N],
+    opts: &SweepOptions,
+) -> Result<Point>
+where
+    for<'a> GearModel<'a, F>: OdeSystem<N>,
+{
     let mut model = GearModel::<F>::new(system, omega)?;
     let sim = Options {
         samples_per_period: 0,
@@ -129,25 +156,9 @@ where
         strobe.extend_from_slice(&out.strobe_obs[r * N_OBS..r * N_OBS + SECTION_LEAD]);
         strobe.extend_from_slice(&out.strobe_state[r * N..(r + 1) * N]);
     }
-    let (mut motion, line_fraction) = classify(&strobe, width, None, &opts.classify);
-    let mut lyapunov = f64::NAN;
-    let final_state: [f64; N] = out.final_state.as_slice().try_into().expect("state length");
-    if !matches!(motion, Motion::Periodic(_) | Motion::Unresolved) && opts.lyapunov_periods > 0 {
-        let start = opts.sim.start_period + opts.sim.transient + opts.sim.periods;
-        let burn_in = (opts.lyapunov_periods / 4).max(1);
-        lyapunov = spectrum::<N, M, F>(
-            system,
-            omega,
-            &final_state,
-            start,
-            burn_in,
-            opts.lyapunov_periods,
-            &opts.sim,
-        )?[0];
-        motion = classify(&strobe, width, Some(lyapunov), &opts.classify).0;
-    }
+    let (motion, line_fraction) = classify(&strobe, width, None, &opts.classify);
     let section = match opts.section {
-        Section::Stroboscopic => strobe,
+        Section::Stroboscopic => strobe.clone(),
         Section::ContactLoss => {
             let mut rows = Vec::new();
             for (e, &kind) in out.event_kind.iter().enumerate() {
@@ -164,7 +175,7 @@ where
     };
     let periods = opts.sim.periods as f64;
     let c = out.event_counts;
-    Ok(SweepValue {
+    let value = SweepValue {
         section,
         disengagement_ratio: out.disengagement_ratio(),
         back_side_ratio: out.back_side_ratio(),
@@ -173,11 +184,38 @@ where
         event_counts: c,
         motion,
         line_fraction,
-        lyapunov,
+        lyapunov: f64::NAN,
         stats: out.stats,
         final_state: out.final_state,
         error: None,
-    })
+    };
+    Ok(Point { value, strobe })
+}
+
+/// For an aperiodic point: the largest Lyapunov exponent from its final state (saltation-
+/// corrected tangent flow after a burn-in), and the classification that uses it.
+fn add_lyapunov<const N: usize, const M: usize, F: Form<N>>(
+    p: &mut Point,
+    system: &System,
+    omega: f64,
+    opts: &SweepOptions,
+) -> Result<()>
+where
+    Tangent<F>: Form<M>,
+    for<'a> GearModel<'a, Tangent<F>>: OdeSystem<M>,
+{
+    if !p.needs_lyapunov(opts) {
+        return Ok(());
+    }
+    let final_state: [f64; N] = p.value.final_state.as_slice().try_into().expect("state length");
+    let start = opts.sim.start_period + opts.sim.transient + opts.sim.periods;
+    let burn_in = (opts.lyapunov_periods / 4).max(1);
+    let lyapunov =
+        spectrum::<N, M, F>(system, omega, &final_state, start, burn_in, opts.lyapunov_periods, &opts.sim)?
+            [0];
+    p.value.lyapunov = lyapunov;
+    p.value.motion = classify(&p.strobe, SECTION_LEAD + N, Some(lyapunov), &opts.classify).0;
+    Ok(())
 }
 
 /// Sweep the points (system, Ω); returns one value per point, in order.
@@ -213,7 +251,8 @@ where
             ));
         }
     }
-    let run_chain = |(k, &(a, b)): (usize, &(usize, usize))| -> Vec<SweepValue> {
+    // Phase 1, trajectories: chains in parallel, each point continuing from the one before.
+    let run_chain = |(k, &(a, b)): (usize, &(usize, usize))| -> Vec<(usize, Result<Point>)> {
         let (y0, warm) = match starts {
             Starts::All(y) => (y, true),
             Starts::PerChain(s) => (&s[k], false),
@@ -221,24 +260,20 @@ where
         let mut state = *y0;
         if opts.continuation && a > 0 && warm {
             for &(sys, omega) in &points[a.saturating_sub(opts.warmup)..a] {
-                if let Ok(v) =
-                    sweep_point::<N, M, F>(sys, omega, &state, &SweepOptions { lyapunov_periods: 0, ..*opts })
-                {
-                    state.copy_from_slice(&v.final_state);
+                if let Ok(p) = trajectory_point::<N, F>(sys, omega, &state, opts) {
+                    state.copy_from_slice(&p.value.final_state);
                 }
             }
         }
         let mut out = Vec::with_capacity(b - a);
-        for &(sys, omega) in &points[a..b] {
+        for (i, &(sys, omega)) in points.iter().enumerate().take(b).skip(a) {
             let start = if opts.continuation { state } else { *y0 };
-            let v = sweep_point::<N, M, F>(sys, omega, &start, opts)
-                .unwrap_or_else(|e| failed::<N>(e.to_string()));
-            if v.error.is_none() && opts.continuation {
-                state.copy_from_slice(&v.final_state);
-            } else {
-                state = *y0; // continue the chain from the initial state after a failure
+            let p = trajectory_point::<N, F>(sys, omega, &start, opts);
+            match &p {
+                Ok(p) if opts.continuation => state.copy_from_slice(&p.value.final_state),
+                _ => state = *y0, // continue the chain from the initial state after a failure
             }
-            out.push(v);
+            out.push((i, p));
         }
         out
     };
@@ -246,7 +281,23 @@ where
         .num_threads(opts.threads)
         .build()
         .map_err(|e| Error::invalid("threads", e.to_string()))?;
-    let results: Vec<Vec<SweepValue>> =
-        pool.install(|| chains.par_iter().enumerate().map(run_chain).collect());
-    Ok(results.into_iter().flatten().collect())
+    // Phase 2, Lyapunov exponents of the aperiodic points: independent of each other and of
+    // the chains (they start from a point's final state and feed nothing back), so they run as
+    // one flat parallel list, which keeps both threads busy to the end.
+    // A failed exponent marks the value (error, motion unresolved) but keeps its trajectory:
+    // the chain went on from its final state.
+    Ok(pool.install(|| {
+        let mut done: Vec<(usize, Result<Point>)> =
+            chains.par_iter().enumerate().map(run_chain).collect::<Vec<_>>().into_iter().flatten().collect();
+        done.par_iter_mut().for_each(|(i, p)| {
+            if let Ok(pt) = p {
+                let (sys, omega) = points[*i];
+                if let Err(e) = add_lyapunov::<N, M, F>(pt, sys, omega, opts) {
+                    pt.value.error = Some(format!("Lyapunov exponent: {e}"));
+                    pt.value.motion = Motion::Unresolved;
+                }
+            }
+        });
+        done.into_iter().map(|(_, p)| p.map_or_else(|e| failed::<N>(e.to_string()), |p| p.value)).collect()
+    }))
 }

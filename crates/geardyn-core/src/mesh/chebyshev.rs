@@ -218,23 +218,50 @@ impl<const M: usize> ChebyshevVec<M> {
 
     #[inline]
     pub fn eval(&self, x: f64) -> [f64; M] {
-        let t = (2.0 * x - self.lo - self.hi) / (self.hi - self.lo);
-        let t2 = 2.0 * t;
-        let (mut b1, mut b2) = ([0.0; M], [0.0; M]);
-        for c in self.coeffs[1..].iter().rev() {
-            let mut b0 = [0.0; M];
-            for m in 0..M {
-                b0[m] = c[m] + t2 * b1[m] - b2[m];
-            }
-            b2 = b1;
-            b1 = b0;
-        }
-        let mut out = [0.0; M];
-        for m in 0..M {
-            out[m] = self.coeffs[0][m] + t * b1[m] - b2[m];
-        }
-        out
+        clenshaw((2.0 * x - self.lo - self.hi) / (self.hi - self.lo), &self.coeffs)
     }
+
+    pub fn lo(&self) -> f64 {
+        self.lo
+    }
+
+    pub fn hi(&self) -> f64 {
+        self.hi
+    }
+
+    /// The coefficients padded with zeros to exactly K terms (None if the degree is ≥ K):
+    /// a fixed-length series whose Clenshaw loop the compiler unrolls.
+    pub fn padded<const K: usize>(&self) -> Option<[[f64; M]; K]> {
+        if self.coeffs.len() > K {
+            return None;
+        }
+        let mut c = [[0.0; M]; K];
+        c[..self.coeffs.len()].copy_from_slice(&self.coeffs);
+        Some(c)
+    }
+}
+
+/// Σ_n c_n T_n(t) for M series at once (Clenshaw). Leading zero coefficients leave the sum
+/// unchanged bit for bit. b_k = 2t·b_{k+1} + (c_k − b_{k+2}): c_k − b_{k+2} is ready early, so
+/// one fused multiply-add per term sits on the dependency chain (the mesh evaluation is
+/// latency-bound).
+#[inline(always)]
+pub fn clenshaw<const M: usize>(t: f64, coeffs: &[[f64; M]]) -> [f64; M] {
+    let t2 = 2.0 * t;
+    let (mut b1, mut b2) = ([0.0; M], [0.0; M]);
+    for c in coeffs[1..].iter().rev() {
+        let mut b0 = [0.0; M];
+        for m in 0..M {
+            b0[m] = t2.mul_add(b1[m], c[m] - b2[m]);
+        }
+        b2 = b1;
+        b1 = b0;
+    }
+    let mut out = [0.0; M];
+    for m in 0..M {
+        out[m] = t.mul_add(b1[m], coeffs[0][m] - b2[m]);
+    }
+    out
 }
 
 #[cfg(test)]

@@ -5,7 +5,7 @@
 //! series whose w differs from z1 needs n). Between two consecutive breakpoints of one mesh
 //! period every provider is smooth: the integrator lands on the breakpoints as time events.
 
-use super::chebyshev::{Chebyshev, ChebyshevVec};
+use super::chebyshev::{clenshaw, Chebyshev, ChebyshevVec};
 use super::pairs::PairStiffness;
 use crate::error::{require_finite, require_positive, Error, Result};
 use std::f64::consts::TAU;
@@ -245,14 +245,39 @@ pub struct Mesh {
 struct IntervalTable {
     lo: f64,
     inv_width: f64,
-    pieces: Vec<ChebyshevVec<TABLE_WIDTH>>,
+    pieces: Vec<SubPiece>,
+}
+
+/// A sub-piece as the hot path reads it: t = (u − mid)·inv_half, a fixed number of terms.
+#[derive(Debug, Clone)]
+struct SubPiece {
+    mid: f64,
+    inv_half: f64,
+    coeffs: [[f64; TABLE_WIDTH]; TABLE_TERMS],
+}
+
+impl SubPiece {
+    fn new(c: &ChebyshevVec<TABLE_WIDTH>) -> Option<Self> {
+        let coeffs = c.padded::<TABLE_TERMS>()?;
+        Some(Self { mid: 0.5 * (c.lo() + c.hi()), inv_half: 2.0 / (c.hi() - c.lo()), coeffs })
+    }
+
+    #[inline(always)]
+    fn eval(&self, u: f64) -> [f64; TABLE_WIDTH] {
+        clenshaw((u - self.mid) * self.inv_half, &self.coeffs)
+    }
 }
 
 /// Tabulated per interval: κ, arm pinion, arm gear, e, de/du.
 const TABLE_WIDTH: usize = 5;
 
-/// Split intervals until every sub-piece needs at most this degree: short Clenshaw loops.
-const MAX_TABLE_DEGREE: usize = 10;
+/// Terms per sub-piece (degree ≤ 6): intervals are split until every sub-piece needs no more.
+/// Short series keep the latency-bound Clenshaw chain short (the paper's DTVMS: 96 sub-pieces
+/// per period, 27 kB of tables; degree 6 measured ~5 % faster than 7, 10 ~30 % slower).
+const TABLE_TERMS: usize = 7;
+
+/// Sub-pieces per interval beyond which the excitation is refused as unresolvable.
+const MAX_SUB_PIECES: usize = 4096;
 
 /// Relative accuracy of the per-interval tables.
 pub const TABLE_TOL: f64 = 1e-14;
@@ -294,15 +319,25 @@ impl Mesh {
             let mut n_sub = 1usize;
             let pieces = loop {
                 let w = (hi - lo) / n_sub as f64;
-                let pieces = (0..n_sub)
+                let fits = (0..n_sub)
                     .map(|j| {
                         let a = lo + j as f64 * w;
                         let b = if j + 1 == n_sub { hi } else { a + w };
                         ChebyshevVec::fit(f, a, b, TABLE_TOL, scales)
                     })
                     .collect::<Result<Vec<_>>>()?;
-                if n_sub >= 64 || pieces.iter().all(|p| p.degree() <= MAX_TABLE_DEGREE) {
+                if let Some(pieces) = fits.iter().map(SubPiece::new).collect::<Option<Vec<_>>>() {
                     break pieces;
+                }
+                if n_sub >= MAX_SUB_PIECES {
+                    return Err(Error::invalid(
+                        "transmission_error",
+                        format!(
+                            "the mesh functions (stiffness, friction arms, transmission error) are too \
+                             rough to tabulate on [{lo}, {hi}] of the mesh period with \
+                             {MAX_SUB_PIECES} pieces (harmonic orders too high?)"
+                        ),
+                    ));
                 }
                 n_sub *= 2;
             };
@@ -419,6 +454,53 @@ mod tests {
         assert_eq!(r.breakpoints(), vec![0.0, 0.6]);
         assert!(RectangularStiffness::new(1.2, 0.8, 1.0).is_err());
         assert!(RectangularStiffness::new(-1.0, 0.8, 0.5).is_err());
+    }
+
+    /// The per-interval tables (fixed-degree sub-pieces) reproduce the providers they are fitted
+    /// to: κ and the friction arms of a DTVMS with degree-20 pieces split at the pitch point, and
+    /// a three-harmonic transmission error. Bound 1e-13 of each quantity's scale: TABLE_TOL is
+    /// 1e-14, plus rounding of the two evaluations.
+    #[test]
+    fn tables_reproduce_the_providers() {
+        use super::super::pairs::PairPiece;
+        let (eps, pitch) = (1.6456, 0.8737);
+        let series =
+            |s: f64| (0..21).map(|n| s * 0.45f64.powi(n) * if n % 3 == 1 { -1.0 } else { 1.0 }).collect();
+        let pieces = vec![
+            PairPiece { stiffness: Chebyshev::new(0.0, pitch, series(1.0)).unwrap(), friction_sign: -1.0 },
+            PairPiece { stiffness: Chebyshev::new(pitch, eps, series(1.1)).unwrap(), friction_sign: 1.0 },
+        ];
+        let pairs = PairStiffness::new(pieces, eps).unwrap();
+        let geo = FrictionGeometry::new(pairs.clone(), 0.0013, 0.0059, 0.0229).unwrap();
+        let dtvms = Stiffness::Piecewise(PiecewiseStiffness { pairs, scale: 0.8 });
+        let mut mesh = Mesh::new(dtvms, Some(geo)).unwrap();
+        let te = |u: f64| {
+            let (mut e, mut de) = (0.0, 0.0);
+            for (order, amp) in [(1.0, 0.3), (2.0, -0.1), (3.0, 0.02)] {
+                let x = TAU * order * u + 0.4;
+                e += amp * x.cos();
+                de -= amp * order * TAU * x.sin();
+            }
+            [e, de]
+        };
+        mesh.tabulate_excitation(&te, 0.3 * TAU).unwrap();
+        let bp = mesh.breakpoints().to_vec();
+        let mut worst = [0.0f64; 4];
+        for i in 0..=4000 {
+            let u = (i as f64 / 4000.0).min(1.0 - 1e-12);
+            let iv = mesh.interval_of(u);
+            let mid = 0.5 * (bp[iv] + bp.get(iv + 1).copied().unwrap_or(1.0));
+            let (got, want) = (mesh.eval_on(iv, 0, u), mesh.eval(mid, 0, u));
+            let [e, de] = te(u);
+            worst[0] = worst[0].max((got.kappa - want.kappa).abs());
+            worst[1] = worst[1].max(
+                (got.arms.pinion - want.arms.pinion).abs().max((got.arms.gear - want.arms.gear).abs())
+                    / 0.0229,
+            );
+            worst[2] = worst[2].max((got.te[0] - e).abs() / 0.3);
+            worst[3] = worst[3].max((got.te[1] - de).abs() / (0.3 * TAU));
+        }
+        assert!(worst.iter().all(|&w| w < 1e-13), "κ, arms, e, de/du: {worst:?}");
     }
 
     #[test]

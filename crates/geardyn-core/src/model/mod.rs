@@ -330,6 +330,8 @@ pub struct GearModel<'a, F> {
     pub mesh: &'a Mesh,
     omega: f64,
     period: f64,
+    /// du/dτ = 1/T = Ω/2π: phases and rates by multiplication on the hot path.
+    phase_rate: f64,
     pub mode: Mode,
     pub period_index: u64,
     /// The mesh's smooth interval the stepper is in (selects the stiffness branch).
@@ -348,6 +350,7 @@ impl<'a, F> GearModel<'a, F> {
             mesh: &system.mesh,
             omega,
             period: TAU / omega,
+            phase_rate: omega / TAU,
             mode: Mode::Drive,
             period_index: 0,
             interval: 0,
@@ -365,11 +368,17 @@ impl<'a, F> GearModel<'a, F> {
         self.period
     }
 
+    /// Mesh phase u = τ/T of local time τ.
+    #[inline]
+    pub fn phase(&self, tau: f64) -> f64 {
+        tau * self.phase_rate
+    }
+
     /// e and de/dτ at phase u, on smooth interval `interval` (tabulated with the mesh).
     #[inline]
     pub fn transmission_error(&self, interval: usize, u: f64) -> (f64, f64) {
         let [e, de_du] = self.mesh.eval_on(interval, self.period_index, u).te;
-        (e, de_du * self.omega / TAU)
+        (e, de_du * self.phase_rate)
     }
 
     /// δ, δ', the mesh force and the friction quantities at local time τ.
@@ -378,10 +387,10 @@ impl<'a, F> GearModel<'a, F> {
     where
         F: Form<N>,
     {
-        let u = tau / self.period;
+        let u = self.phase(tau);
         let interval = if self.blind { self.mesh.interval_of(u) } else { self.interval };
         let ms = self.mesh.eval_on(interval, self.period_index, u);
-        let (e, de) = (ms.te[0], ms.te[1] * self.omega / TAU);
+        let (e, de) = (ms.te[0], ms.te[1] * self.phase_rate);
         let mut delta = -e;
         let mut ddelta = -de;
         for i in 0..N {

@@ -10,7 +10,7 @@
 
 use super::{Contact, Form, GearModel, Mode, Power};
 use crate::error::{Error, Result};
-use crate::ode::{first_crossing, time_tol, Dopri5, Limits, OdeSystem, Rk4, Stats, Stepper, Tolerances};
+use crate::ode::{first_crossing_from, time_tol, Dopri5, Limits, OdeSystem, Rk4, Stats, Stepper, Tolerances};
 
 /// Contact events, as logged.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -259,6 +259,19 @@ struct Driver<'m, 'a, const N: usize, F, St> {
     next_sample: u32,
     energy_start: f64,
     zero_length_events: u32,
+    /// δ, δ' at the end of the last step scanned for events: the next step starts there.
+    step_end: Option<EndValues<N>>,
+}
+
+/// δ and δ' of an exact state, with what they were evaluated on (reused only for the same).
+#[derive(Clone, Copy)]
+struct EndValues<const N: usize> {
+    t: f64,
+    period: u64,
+    interval: usize,
+    y: [f64; N],
+    delta: f64,
+    ddelta: f64,
 }
 
 impl<'m, 'a, const N: usize, F: Form<N>, St: Stepper<N>> Driver<'m, 'a, N, F, St>
@@ -301,6 +314,7 @@ where
             next_sample: 0,
             energy_start: 0.0,
             zero_length_events: 0,
+            step_end: None,
         }
     }
 
@@ -391,17 +405,25 @@ where
     /// δ on the dense output of the last step.
     #[inline]
     fn delta_at(&self, t: f64) -> f64 {
-        let u = t / self.model.period();
+        let u = self.model.phase(t);
         let iv = if self.model.blind { self.model.mesh.interval_of(u) } else { self.model.interval };
         let e = self.model.transmission_error(iv, u).0;
         self.st.dense_dot(t, &F::DELTA) - e
     }
 
-    /// δ' at an end of the last step (exact state there).
+    /// δ and δ' of the exact state y at local time t (one table evaluation). δ is summed as
+    /// the dense output's `dense_dot` sums it, which reproduces the end states exactly: the
+    /// value equals `delta_at` at a step end bit for bit.
     #[inline]
-    fn ddelta_of(&self, t: f64, y: &[f64; N]) -> f64 {
-        let de = self.model.transmission_error(self.model.interval, t / self.model.period()).1;
-        F::DDELTA.iter().zip(y).map(|(w, v)| w * v).sum::<f64>() - de
+    fn delta_of(&self, t: f64, y: &[f64; N]) -> EndValues<N> {
+        let (e, de) = self.model.transmission_error(self.model.interval, self.model.phase(t));
+        let (mut d, mut v) = (0.0, 0.0);
+        for i in 0..N {
+            d += F::DELTA[i] * y[i];
+            v += F::DDELTA[i] * y[i];
+        }
+        let (period, interval) = (self.model.period_index, self.model.interval);
+        EndValues { t, period, interval, y: *y, delta: d - e, ddelta: v - de }
     }
 
     /// First contact event inside the last step, and the mode after it.
@@ -410,33 +432,45 @@ where
     /// (δ' of one sign at both ends, from the exact end states) cannot cross a surface between
     /// them unless δ has two extrema within one step; such steps skip the interior scan. Any
     /// other step is scanned at 4 sub-intervals of its dense output, which finds short
-    /// excursions out and back (MODEL.md §5).
-    fn find_event(&self) -> Option<(f64, Mode)> {
+    /// excursions out and back (MODEL.md §5). δ, δ' at the step start are those of the last
+    /// step's end when the step continues from there unchanged.
+    fn find_event(&mut self) -> Option<(f64, Mode)> {
         const SAMPLES: usize = 4;
         let (t0, t1) = (self.st.t_prev(), self.st.t());
         let b = self.model.params.half_backlash;
         let seg = self.st.segment();
-        let (d0, d1) = (self.delta_at(t0), self.delta_at(t1));
+        let (y0, y1) = (*seg.y0(), *seg.y1());
+        let (period, interval) = (self.model.period_index, self.model.interval);
+        let start = match self.step_end {
+            Some(e) if e.t == t0 && e.period == period && e.interval == interval && e.y == y0 => e,
+            _ => self.delta_of(t0, &y0),
+        };
+        let end = self.delta_of(t1, &y1);
+        self.step_end = Some(end);
+        let (d0, d1) = (start.delta, end.delta);
         let inside = |d: f64| match self.model.mode {
             Mode::Drive => d > b,
             Mode::Back => d < -b,
             Mode::Separated => d.abs() < b,
         };
-        if inside(d0) && inside(d1) {
-            let (v0, v1) = (self.ddelta_of(t0, seg.y0()), self.ddelta_of(t1, seg.y1()));
-            if v0 * v1 > 0.0 {
-                return None;
-            }
+        if inside(d0) && inside(d1) && start.ddelta * end.ddelta > 0.0 {
+            return None;
         }
         let tol = time_tol(t1);
         let upper = |t: f64| self.delta_at(t) - b;
         let lower = |t: f64| self.delta_at(t) + b;
+        let (up0, up1) = ((t0, d0 - b), (t1, d1 - b));
+        let (lo0, lo1) = ((t0, d0 + b), (t1, d1 + b));
         let found = match self.model.mode {
-            Mode::Drive => first_crossing(upper, t0, t1, true, SAMPLES, tol).map(|t| (t, Mode::Separated)),
-            Mode::Back => first_crossing(lower, t0, t1, false, SAMPLES, tol).map(|t| (t, Mode::Separated)),
+            Mode::Drive => {
+                first_crossing_from(upper, up0, up1, true, SAMPLES, tol).map(|t| (t, Mode::Separated))
+            }
+            Mode::Back => {
+                first_crossing_from(lower, lo0, lo1, false, SAMPLES, tol).map(|t| (t, Mode::Separated))
+            }
             Mode::Separated => {
-                let up = first_crossing(upper, t0, t1, false, SAMPLES, tol);
-                let down = first_crossing(lower, t0, t1, true, SAMPLES, tol);
+                let up = first_crossing_from(upper, up0, up1, false, SAMPLES, tol);
+                let down = first_crossing_from(lower, lo0, lo1, true, SAMPLES, tol);
                 match (up, down) {
                     (Some(a), Some(d)) if d < a => Some((d, Mode::Back)),
                     (Some(a), _) => Some((a, Mode::Drive)),

@@ -10,8 +10,8 @@
 #![allow(clippy::needless_range_loop)] // fixed-size arrays, several operands per index
 
 use super::{
-    bad_limit, check_dim, cut_step, integration_error, DenseSegment, Limits, OdeSystem, Stats, Status,
-    Stepper, Tolerances,
+    bad_limit, check_dim, cut_step, fastmath, integration_error, DenseSegment, Limits, OdeSystem, Stats,
+    Status, Stepper, Tolerances,
 };
 use crate::error::{Error, Result};
 
@@ -373,8 +373,8 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
 
             if err <= 1.0 {
                 // PI controller: fac = err^expo1 / facold^beta / safe, bounded to [1/10, 5].
-                let ln_err = err.ln(); // −∞ for err = 0: fac → lower bound, growth ×10
-                let fac = ((EXPO1 * ln_err - BETA * self.ln_facold).exp() / SAFE).clamp(FACC2, FACC1);
+                let ln_err = fastmath::ln(err); // −∞ for err = 0: fac → lower bound, growth ×10
+                let fac = (fastmath::exp(EXPO1 * ln_err - BETA * self.ln_facold) / SAFE).clamp(FACC2, FACC1);
                 // A step shortened to land on t_limit says little about the natural step size:
                 // keep the proposal it was cut from (if the shortened step suggests more, fine)
                 // and do not let its small error enter the PI history.

@@ -54,22 +54,33 @@ pub fn first_crossing(
     if t1 <= t0 || t0.is_nan() || t1.is_nan() {
         return None;
     }
+    let (g0, g1) = (g(t0), g(t1));
+    first_crossing_from(g, (t0, g0), (t1, g1), inside_positive, samples, tol_t)
+}
+
+/// [`first_crossing`] with g already known at both ends (g0 = g(t0), g1 = g(t1)): the caller
+/// has them from the exact end states, and g is evaluated only inside the step.
+pub fn first_crossing_from(
+    mut g: impl FnMut(f64) -> f64,
+    (t0, g0): (f64, f64),
+    (t1, g1): (f64, f64),
+    inside_positive: bool,
+    samples: usize,
+    tol_t: f64,
+) -> Option<f64> {
+    if t1 <= t0 || t0.is_nan() || t1.is_nan() {
+        return None;
+    }
     let sgn = if inside_positive { 1.0 } else { -1.0 };
     // Normalised: inside ⇔ s > 0.
-    let mut s = |t: f64| {
-        let v = sgn * g(t);
-        if v.is_nan() {
-            f64::NEG_INFINITY
-        } else {
-            v
-        }
-    };
+    let normal = |v: f64| if v.is_nan() { f64::NEG_INFINITY } else { sgn * v };
+    let mut s = |t: f64| normal(g(t));
     let n = samples.max(1);
     let dt = t1 - t0;
-    let (mut ta, mut sa) = (t0, s(t0));
+    let (mut ta, mut sa) = (t0, normal(g0));
     for k in 1..=n {
         let tb = if k == n { t1 } else { t0 + dt * (k as f64 / n as f64) };
-        let sb = s(tb);
+        let sb = if k == n { normal(g1) } else { s(tb) };
         if sa > 0.0 && sb <= 0.0 {
             if sb == 0.0 {
                 return Some(tb);

@@ -57,11 +57,12 @@
 pub mod dense;
 pub mod dopri5;
 pub mod events;
+mod fastmath;
 pub mod rk4;
 
 pub use dense::DenseSegment;
 pub use dopri5::Dopri5;
-pub use events::{brent_root, first_crossing, linear_crossing, time_tol};
+pub use events::{brent_root, first_crossing, first_crossing_from, linear_crossing, time_tol};
 pub use rk4::Rk4;
 
 use crate::error::{Error, Result};
