@@ -6,8 +6,10 @@ One run compares
 2. scipy `solve_ivp` (RK45, the same Dormand–Prince pair and tolerances) on the same 3-DOF
    dimensionless equations written in numpy (`ScipyGearBearing`), handled the way a careful user
    would: interval by interval between the stiffness breakpoints, terminal events on δ = ±b,
-   restarted at every event and breakpoint. It is a few hundred times slower, so it is timed on 50
-   periods and extrapolated per period, after its δ(t) is checked against geardyn's over 20 periods;
+   restarted at every event and breakpoint. It is a few hundred times slower, so it is timed on 4
+   windows of 25 periods spread over geardyn's 10,000 (each started from geardyn's state there:
+   the first periods from the static state are cheaper than the attractor) and extrapolated per
+   period, after its δ(t) is checked against geardyn's over 20 periods;
 3. geardyn fixed-step RK4, blind (the paper's) and landing on events, at the steps per period that
    match DOPRI5's accuracy at rtol 1e-8 (Ω = 0.8, a periodic regime where errors do not grow);
 4. the 100,000-period disengagement run at rtol 1e-6 and 1e-8.
@@ -28,7 +30,7 @@ from geardyn.simulate import EVENT_KINDS
 
 RTOL, ATOL = 1e-8, 1e-10
 GEARDYN_PERIODS = 10_000
-SCIPY_PERIODS = 50  # timed, then extrapolated per period
+SCIPY_WINDOWS, SCIPY_WINDOW = 4, 25  # scipy timed on 4 windows of 25 periods, extrapolated per period
 VERIFY_PERIODS, VERIFY_SAMPLES = 20, 64
 VERIFY_REL_TOL = 1e-5
 RK4_OMEGA, RK4_PERIODS = 0.8, 50  # period-1 attractor: end-time errors do not grow chaotically
@@ -259,7 +261,12 @@ def verify_scipy(system, omega) -> dict:
 
 
 def bench_scipy(system, omega) -> list[dict]:
-    """geardyn over GEARDYN_PERIODS against scipy over SCIPY_PERIODS, per period."""
+    """geardyn over GEARDYN_PERIODS against scipy on SCIPY_WINDOWS spread over the same span.
+
+    The cost per period changes along the run (the first periods from the static state are
+    cheaper than the attractor), so scipy is timed on windows starting where geardyn's run is
+    at periods 0, N/4, N/2, 3N/4, each from geardyn's state there, and extrapolated per period.
+    """
     wall, ds = best_of(lambda: run_geardyn(system, omega, GEARDYN_PERIODS, rtol=RTOL, atol=ATOL))
     gd_row = row(
         "geardyn DOPRI5 + events",
@@ -272,18 +279,27 @@ def bench_scipy(system, omega) -> list[dict]:
         ratio=1.0,
     )
     model = ScipyGearBearing(system, omega)
-    wall_s, (_, events, _) = best_of(lambda: model.run(system.static_state(), SCIPY_PERIODS, RTOL, ATOL))
-    events_gd = n_events(run_geardyn(system, omega, SCIPY_PERIODS, rtol=RTOL, atol=ATOL))
-    per = wall_s / SCIPY_PERIODS
+    starts = [k * GEARDYN_PERIODS // SCIPY_WINDOWS for k in range(SCIPY_WINDOWS)]
+    wall_s, nfev, events, events_gd = 0.0, 0, 0, 0
+    for n0 in starts:
+        y0 = np.asarray(system.static_state(), dtype=float)
+        if n0:
+            y0 = np.asarray(run_geardyn(system, omega, n0, rtol=RTOL, atol=ATOL).attrs["final_state"])
+        w, (_, ev, _) = best_of(lambda y0=y0: model.run(y0, SCIPY_WINDOW, RTOL, ATOL))
+        wall_s, nfev, events = wall_s + w, nfev + model.nfev, events + ev
+        events_gd += n_events(run_geardyn(system, omega, SCIPY_WINDOW, rtol=RTOL, atol=ATOL, initial_state=y0))
+    periods = SCIPY_WINDOW * SCIPY_WINDOWS
+    per = wall_s / periods
     sp_row = row(
         "scipy solve_ivp RK45 + events",
         omega,
         f"rtol {RTOL:g}",
-        SCIPY_PERIODS,
-        model.nfev / SCIPY_PERIODS,
+        periods,
+        nfev / periods,
         wall_s,
-        f"timed on {SCIPY_PERIODS} periods, extrapolated: {per * GEARDYN_PERIODS:,.0f} s for "
-        f"{GEARDYN_PERIODS:,}; {events} contact events (geardyn {events_gd})",
+        f"timed on {SCIPY_WINDOWS} × {SCIPY_WINDOW} periods from periods {', '.join(map(str, starts))}, "
+        f"extrapolated: {per * GEARDYN_PERIODS:,.0f} s for {GEARDYN_PERIODS:,}; {events} contact events "
+        f"(geardyn {events_gd})",
         ratio=per / gd_row["time_per_period_s"],
     )
     return [gd_row, sp_row]
@@ -436,7 +452,8 @@ def main() -> dict:
         f"geardyn {check['geardyn_vs_ref']:.1e}; {check['events_scipy']} contact events in both."
     )
     print(
-        f"scipy: timed on {SCIPY_PERIODS} periods and extrapolated per period; same equations, "
+        f"scipy: timed on {SCIPY_WINDOWS} windows of {SCIPY_WINDOW} periods spread over geardyn's run "
+        "(each from geardyn's state there) and extrapolated per period; same equations, "
         f"tolerances and h_max = T/4 as geardyn. Target scipy / geardyn ≥ 300 at rtol {RTOL:g}."
     )
     print(
