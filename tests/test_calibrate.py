@@ -32,7 +32,10 @@ def test_write_preset_round_trips(base, tmp_path):
     path = tmp_path / "p.toml"
     path.write_text(preset_path("chen2026").read_text())
     cal.write_preset(path, result)
-    written = tomllib.loads(path.read_text())
+    once = path.read_text()
+    cal.write_preset(path, result)
+    assert path.read_text() == once  # rewriting is idempotent (no growing blank lines)
+    written = tomllib.loads(once)
     system = gd.GearBearingSystem.from_config(written)
     expect = cal.apply(base, result["best"]["params"])
     for k in ("load_torque", "te", "mesh_damping_ratio", "inertia_pinion", "inertia_gear"):

@@ -242,8 +242,11 @@ def write_preset(path: Path, result: dict) -> None:
         out.append(line)
     if in_system:
         out += missing()
+    while out and not out[-1].strip():  # two blank lines before the table, however often rewritten
+        out.pop()
     s = result["settings"]
     out += [
+        "",
         "",
         "[calibration]",
         "# written by `geardyn calibrate --write-preset`: the values above marked calibrated",

@@ -301,3 +301,77 @@ where
         done.into_iter().map(|(_, p)| p.map_or_else(|e| failed::<N>(e.to_string()), |p| p.value)).collect()
     }))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::{Mesh, RectangularStiffness, Stiffness};
+    use crate::model::{Bearing3, Harmonic, Params};
+
+    fn system() -> System {
+        let params = Params {
+            mass_ratio: [0.5, 0.1],
+            bearing_stiffness: [0.4, 0.3],
+            bearing_damping: [0.02, 0.01],
+            preload: [0.0, 0.0],
+            mesh_damping: 0.05,
+            load: 0.1,
+            half_backlash: 1.0,
+            mu: 0.0,
+            arm_coef: [0.0, 0.0],
+            rot_coef: [0.7, 0.3],
+            te: vec![Harmonic { order: 1.0, amplitude: 0.3, phase: 0.0 }],
+        };
+        let rect = RectangularStiffness::new(1.2, 0.8, 0.6456).unwrap();
+        System::new(params, Mesh::new(Stiffness::Rectangular(rect), None).unwrap()).unwrap()
+    }
+
+    /// The two-phase sweep (trajectories in chains, then the Lyapunov exponents as one flat
+    /// parallel list) gives exactly what point-by-point continuation gives; a failed point is
+    /// reported and the chain goes on from the initial state.
+    #[test]
+    fn sweep_equals_point_by_point_continuation() {
+        let sys = system();
+        let points = [(&sys, 0.8), (&sys, 1.3), (&sys, 2000.0), (&sys, 1.3)];
+        let opts = SweepOptions {
+            sim: Options { transient: 0, periods: 12, ..Options::default() },
+            section: Section::Stroboscopic,
+            continuation: true,
+            chain_length: 8,
+            warmup: 0,
+            lyapunov_periods: 16,
+            classify: ClassifyOptions::default(),
+            max_section_points: 64,
+            threads: 2,
+            chains: None,
+        };
+        let y0 = [0.0; 6];
+        let got = sweep::<6, 42, Bearing3>(&points, Starts::All(&y0), &opts).unwrap();
+        let mut state = y0;
+        let mut want = Vec::new();
+        for &(s, omega) in &points {
+            match sweep_point::<6, 42, Bearing3>(s, omega, &state, &opts) {
+                Ok(v) => {
+                    state.copy_from_slice(&v.final_state);
+                    want.push(Some(v));
+                }
+                Err(_) => {
+                    state = y0;
+                    want.push(None);
+                }
+            }
+        }
+        assert!(got[2].error.as_deref().is_some_and(|e| e.contains("omega")), "{:?}", got[2].error);
+        assert!(want[2].is_none() && got[2].final_state.iter().all(|v| v.is_nan()));
+        let mut exponents = 0;
+        for (g, w) in got.iter().zip(&want) {
+            let Some(w) = w else { continue };
+            assert_eq!(g.final_state, w.final_state);
+            assert_eq!(g.section, w.section);
+            assert_eq!(g.motion, w.motion);
+            assert_eq!(g.lyapunov.to_bits(), w.lyapunov.to_bits());
+            exponents += g.lyapunov.is_finite() as usize;
+        }
+        assert!(exponents > 0, "no point exercised the Lyapunov phase");
+    }
+}
