@@ -287,7 +287,8 @@ def bench_scipy(system, omega) -> list[dict]:
             y0 = np.asarray(run_geardyn(system, omega, n0, rtol=RTOL, atol=ATOL).attrs["final_state"])
         w, (_, ev, _) = best_of(lambda y0=y0: model.run(y0, SCIPY_WINDOW, RTOL, ATOL))
         wall_s, nfev, events = wall_s + w, nfev + model.nfev, events + ev
-        events_gd += n_events(run_geardyn(system, omega, SCIPY_WINDOW, rtol=RTOL, atol=ATOL, initial_state=y0))
+        window = run_geardyn(system, omega, SCIPY_WINDOW, rtol=RTOL, atol=ATOL, initial_state=y0)
+        events_gd += n_events(window)
     periods = SCIPY_WINDOW * SCIPY_WINDOWS
     per = wall_s / periods
     sp_row = row(

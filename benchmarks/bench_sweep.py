@@ -16,17 +16,22 @@ from geardyn.sweep import bifurcation
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_dynamics import ScipyGearBearing  # noqa: E402
 
+REPEATS = 2
+
 
 def main() -> dict:
     system = gd.GearBearingSystem.from_preset("chen2026")
     grid = np.linspace(0.95, 1.0, 1001)
     # independent chains of 64 values (each warmed up on the 8 before it): parallel on 2 cores
     kw = dict(transient=500, record=200, direction="up", lyapunov_periods=200, chain_length=64)
-    t = {}
-    for threads in (2, 1):
-        t0 = time.perf_counter()
-        ds = bifurcation(system, grid, threads=threads, **kw)
-        t[threads] = time.perf_counter() - t0
+    # alternating repeats, best of each: the shared machine's load comes and goes
+    runs: dict[int, list[float]] = {2: [], 1: []}
+    for _ in range(REPEATS):
+        for threads in (2, 1):
+            t0 = time.perf_counter()
+            ds = bifurcation(system, grid, threads=threads, **kw)
+            runs[threads].append(time.perf_counter() - t0)
+    t = {k: min(v) for k, v in runs.items()}
     periods = len(grid) * (kw["transient"] + kw["record"])
     aperiodic = int((ds.motion_code.values <= 0).sum())
     # scipy: the same equations, events and restarts, timed on 5 values × 40 periods, scaled
@@ -50,12 +55,15 @@ def main() -> dict:
     print(
         f"\n{len(grid)} values × {kw['transient']} + {kw['record']} periods = {periods:,} mesh periods; "
         f"{aperiodic} aperiodic values got a {kw['lyapunov_periods']}-period tangent-flow Lyapunov "
-        "exponent (geardyn only). Targets: ≤ 20 s with 2 threads, speed-up ≥ 1.8×."
+        f"exponent (geardyn only). Best of {REPEATS} alternating runs; all runs [s]: 2 threads "
+        f"{', '.join(f'{x:.1f}' for x in runs[2])}, 1 thread {', '.join(f'{x:.1f}' for x in runs[1])}. "
+        "Targets: ≤ 20 s with 2 threads, speed-up ≥ 1.8×."
     )
     return {
         "wall_2_threads_s": t[2],
         "wall_1_thread_s": t[1],
         "speedup": t[1] / t[2],
+        "runs": runs,
         "scipy_extrapolated_s": scipy_total,
     }
 

@@ -190,13 +190,13 @@ def test_interrupt_and_resume_equal_one_run(paper, tmp_path):
     whole = bifurcation(paper, grid, **kw)
     calls = []
 
-    def stop_after_two(done, total):
+    def stop_after_one(done, total):  # after the first core call: the up sweep's 4 chains
         calls.append(done)
-        if len(calls) == 2:
+        if len(calls) == 1:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        bifurcation(paper, grid, checkpoint=tmp_path / "cp", progress=stop_after_two, **kw)
+        bifurcation(paper, grid, checkpoint=tmp_path / "cp", progress=stop_after_one, **kw)
     partial = xr.open_dataset(tmp_path / "cp" / "partial.nc", engine="h5netcdf").load()
     assert 0 < len(sum(__import__("json").loads(partial.attrs["completed_chains"]).values(), [])) < 8
     resumed = bifurcation(paper, grid, checkpoint=tmp_path / "cp", resume=True, **kw)

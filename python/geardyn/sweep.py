@@ -7,9 +7,10 @@ on exactly), so that progress is reported and an interrupted sweep resumes. Alte
 (`chain_length=L`, or no continuation) the values are cut into independent chains of L values
 that run in parallel (rayon), each warmed up on the `warmup` values before it — faster on many
 cores, at the price of restarts at the chain boundaries where attractors coexist. The layout
-depends only on the inputs, so results are bit-identical with any number of threads. Python only batches
-chains, to report progress and to checkpoint: an interrupted sweep keeps every finished chain
-and `resume=True` continues it.
+depends only on the inputs, so results are bit-identical with any number of threads. Lyapunov
+exponents of aperiodic values run in the core as tasks of their own, taken up by whichever
+thread is free. Python only batches chains (4 per thread per core call), to report progress and
+to checkpoint: an interrupted sweep keeps every finished chain and `resume=True` continues it.
 """
 
 from __future__ import annotations
@@ -182,7 +183,7 @@ def bifurcation(
             lambda: _dataset(done, systems[0], omegas, pname, pvalues, n, options),
         )
         directions = []  # done
-    batch = 2 * threads
+    batch = 4 * threads  # chains per core call: progress and checkpoints between calls, a barrier each
     for d in directions:
         order = np.arange(n) if d == "up" else np.arange(n)[::-1]
         m_d, w_d = [models[i] for i in order], omegas[order].tolist()

@@ -15,6 +15,7 @@ use crate::model::tangent::Tangent;
 use crate::model::{Form, GearModel, System};
 use crate::ode::{OdeSystem, Stats};
 use rayon::prelude::*;
+use std::sync::OnceLock;
 
 /// Which Poincaré section a sweep keeps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -251,55 +252,67 @@ where
             ));
         }
     }
-    // Phase 1, trajectories: chains in parallel, each point continuing from the one before.
-    let run_chain = |(k, &(a, b)): (usize, &(usize, usize))| -> Vec<(usize, Result<Point>)> {
-        let (y0, warm) = match starts {
-            Starts::All(y) => (y, true),
-            Starts::PerChain(s) => (&s[k], false),
-        };
-        let mut state = *y0;
-        if opts.continuation && a > 0 && warm {
-            for &(sys, omega) in &points[a.saturating_sub(opts.warmup)..a] {
-                if let Ok(p) = trajectory_point::<N, F>(sys, omega, &state, opts) {
-                    state.copy_from_slice(&p.value.final_state);
-                }
-            }
-        }
-        let mut out = Vec::with_capacity(b - a);
-        for (i, &(sys, omega)) in points.iter().enumerate().take(b).skip(a) {
-            let start = if opts.continuation { state } else { *y0 };
-            let p = trajectory_point::<N, F>(sys, omega, &start, opts);
-            match &p {
-                Ok(p) if opts.continuation => state.copy_from_slice(&p.value.final_state),
-                _ => state = *y0, // continue the chain from the initial state after a failure
-            }
-            out.push((i, p));
-        }
-        out
-    };
+    // Chains run in parallel, each point continuing from the one before. The Lyapunov exponent
+    // of an aperiodic point starts from its final state and feeds nothing back into the chain,
+    // so it is spawned as a task of its own the moment the trajectory is done: threads whose
+    // chains have finished take these tasks over, instead of idling until the last chain ends.
+    // Every value lands in its own slot; scheduling cannot change any result.
+    let first = chains.first().map_or(0, |c| c.0);
+    let slots: Vec<OnceLock<SweepValue>> =
+        (first..chains.last().map_or(0, |c| c.1)).map(|_| OnceLock::new()).collect();
+    let put = |i: usize, v: SweepValue| slots[i - first].set(v).expect("each point computed once");
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads)
         .build()
         .map_err(|e| Error::invalid("threads", e.to_string()))?;
-    // Phase 2, Lyapunov exponents of the aperiodic points: independent of each other and of
-    // the chains (they start from a point's final state and feed nothing back), so they run as
-    // one flat parallel list, which keeps both threads busy to the end.
-    // A failed exponent marks the value (error, motion unresolved) but keeps its trajectory:
-    // the chain went on from its final state.
-    Ok(pool.install(|| {
-        let mut done: Vec<(usize, Result<Point>)> =
-            chains.par_iter().enumerate().map(run_chain).collect::<Vec<_>>().into_iter().flatten().collect();
-        done.par_iter_mut().for_each(|(i, p)| {
-            if let Ok(pt) = p {
-                let (sys, omega) = points[*i];
-                if let Err(e) = add_lyapunov::<N, M, F>(pt, sys, omega, opts) {
-                    pt.value.error = Some(format!("Lyapunov exponent: {e}"));
-                    pt.value.motion = Motion::Unresolved;
+    pool.install(|| {
+        rayon::scope(|scope| {
+            let put = &put;
+            let run_chain = |k: usize, (a, b): (usize, usize)| {
+                let (y0, warm) = match starts {
+                    Starts::All(y) => (y, true),
+                    Starts::PerChain(s) => (&s[k], false),
+                };
+                let mut state = *y0;
+                if opts.continuation && a > 0 && warm {
+                    for &(sys, omega) in &points[a.saturating_sub(opts.warmup)..a] {
+                        if let Ok(p) = trajectory_point::<N, F>(sys, omega, &state, opts) {
+                            state.copy_from_slice(&p.value.final_state);
+                        }
+                    }
                 }
-            }
-        });
-        done.into_iter().map(|(_, p)| p.map_or_else(|e| failed::<N>(e.to_string()), |p| p.value)).collect()
-    }))
+                for (i, &(sys, omega)) in points.iter().enumerate().take(b).skip(a) {
+                    let start = if opts.continuation { state } else { *y0 };
+                    match trajectory_point::<N, F>(sys, omega, &start, opts) {
+                        Ok(mut p) => {
+                            if opts.continuation {
+                                state.copy_from_slice(&p.value.final_state);
+                            }
+                            if p.needs_lyapunov(opts) {
+                                scope.spawn(move |_| {
+                                    // A failed exponent marks the value but keeps its
+                                    // trajectory (the chain went on from its final state).
+                                    if let Err(e) = add_lyapunov::<N, M, F>(&mut p, sys, omega, opts) {
+                                        p.value.error = Some(format!("Lyapunov exponent: {e}"));
+                                        p.value.motion = Motion::Unresolved;
+                                    }
+                                    put(i, p.value);
+                                });
+                            } else {
+                                put(i, p.value);
+                            }
+                        }
+                        Err(e) => {
+                            state = *y0; // continue the chain from the initial state after a failure
+                            put(i, failed::<N>(e.to_string()));
+                        }
+                    }
+                }
+            };
+            chains.par_iter().enumerate().for_each(|(k, &c)| run_chain(k, c));
+        })
+    });
+    Ok(slots.into_iter().map(|s| s.into_inner().expect("every point computed")).collect())
 }
 
 #[cfg(test)]
