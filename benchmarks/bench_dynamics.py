@@ -1,9 +1,10 @@
 """Dynamics benchmark: the paper preset integrated by geardyn and by scipy, same model, same tolerance.
 
 One run compares
-1. geardyn DOPRI5 with events (rtol 1e-8, atol 1e-10): 10,000 mesh periods from the static state
-   at Ω = 0.95 and 0.99, best of 3;
-2. scipy `solve_ivp` (RK45, the same Dormand–Prince pair and tolerances) on the same 3-DOF
+1. geardyn with events, its default method (DOP853) and DOPRI5 (rtol 1e-8, atol 1e-10): 10,000
+   mesh periods from the static state at Ω = 0.95 and 0.99, best of 3;
+2. scipy `solve_ivp`, RK45 (its default, the Dormand–Prince 5(4) pair) and DOP853 (the same
+   8(5,3) method as geardyn's default), same tolerances, on the same 3-DOF
    dimensionless equations written in numpy (`ScipyGearBearing`), handled the way a careful user
    would: interval by interval between the stiffness breakpoints, terminal events on δ = ±b,
    restarted at every event and breakpoint. It is a few hundred times slower, so it is timed on 4
@@ -11,7 +12,8 @@ One run compares
    the first periods from the static state are cheaper than the attractor) and extrapolated per
    period, after its δ(t) is checked against geardyn's over 20 periods;
 3. geardyn fixed-step RK4, blind (the paper's) and landing on events, at the steps per period that
-   match DOPRI5's accuracy at rtol 1e-8 (Ω = 0.8, a periodic regime where errors do not grow);
+   match the default method's accuracy at rtol 1e-8 (Ω = 0.8, a periodic regime where errors do
+   not grow);
 4. the 100,000-period disengagement run at rtol 1e-6 and 1e-8.
 Prints one Markdown table (and the verification) and returns the numbers.
 """
@@ -26,6 +28,7 @@ from numpy.polynomial.chebyshev import chebval
 from scipy.integrate import solve_ivp
 
 import geardyn as gd
+from geardyn.options import DEFAULT_METHOD
 from geardyn.simulate import EVENT_KINDS
 
 RTOL, ATOL = 1e-8, 1e-10
@@ -39,6 +42,17 @@ BLIND_MAX_STEPS = 2**20
 LONG_PERIODS = 100_000
 DRIVE, SEPARATED, BACK = 0, 1, 2
 DELTA_ROW = np.array([1.0, -1.0, 1.0, 0.0, 0.0, 0.0])  # δ + e = y1 − y2 + x
+LABEL = {"dop853": "DOP853", "dopri5": "DOPRI5"}
+GEARDYN_METHODS = (DEFAULT_METHOD, *(m for m in LABEL if m != DEFAULT_METHOD))
+SCIPY_METHODS = ("RK45", "DOP853")
+
+
+def geardyn_run(method: str = DEFAULT_METHOD) -> str:
+    return f"geardyn {LABEL[method]} + events"
+
+
+def scipy_run(method: str) -> str:
+    return f"scipy solve_ivp {method} + events"
 
 
 class ScipyGearBearing:
@@ -140,7 +154,7 @@ class ScipyGearBearing:
         upper.direction, lower.direction = 1, -1
         return [upper, lower], [DRIVE, BACK]
 
-    def run(self, y0, periods: int, rtol: float, atol: float, samples_per_period: int = 0):
+    def run(self, y0, periods: int, rtol: float, atol: float, samples_per_period: int = 0, method="RK45"):
         """Integrate `periods` mesh periods; returns (final state, number of contact events,
         δ at samples_per_period uniform samples per period, from the dense output)."""
         events = {m: self._events(m) for m in (DRIVE, SEPARATED, BACK)}
@@ -161,7 +175,7 @@ class ScipyGearBearing:
                         self.rhs,
                         (t, t_end),
                         y,
-                        method="RK45",
+                        method=method,
                         rtol=rtol,
                         atol=atol,
                         events=fns,
@@ -235,12 +249,13 @@ def row(run, omega, tol, periods, rhs_per_period, wall, result, ratio=None) -> d
 
 
 def verify_scipy(system, omega) -> dict:
-    """δ(t) of scipy and geardyn at the same rtol over the first periods, and against a tight run."""
+    """δ(t) of scipy and geardyn at the same rtol over the first periods, and against a tight run
+    (RK45 against geardyn's DOPRI5: the same pair, so only the model can make them differ)."""
     spp, periods = VERIFY_SAMPLES, VERIFY_PERIODS
     _, events_scipy, d_scipy = ScipyGearBearing(system, omega).run(
         system.static_state(), periods, RTOL, ATOL, spp
     )
-    ds = run_geardyn(system, omega, periods, samples_per_period=spp, rtol=RTOL, atol=ATOL)
+    ds = run_geardyn(system, omega, periods, samples_per_period=spp, rtol=RTOL, atol=ATOL, method="dopri5")
     ref = run_geardyn(system, omega, periods, samples_per_period=spp, rtol=1e-12, atol=1e-14)
     d_gd, d_ref = ds.delta.values / system.scale_length, ref.delta.values / system.scale_length
     scale = np.max(np.abs(d_gd))
@@ -261,53 +276,70 @@ def verify_scipy(system, omega) -> dict:
 
 
 def bench_scipy(system, omega) -> list[dict]:
-    """geardyn over GEARDYN_PERIODS against scipy on SCIPY_WINDOWS spread over the same span.
+    """geardyn's methods over GEARDYN_PERIODS against scipy's on SCIPY_WINDOWS spread over the span.
 
     The cost per period changes along the run (the first periods from the static state are
     cheaper than the attractor), so scipy is timed on windows starting where geardyn's run is
     at periods 0, N/4, N/2, 3N/4, each from geardyn's state there, and extrapolated per period.
+    Ratios are per-period times over geardyn's default method's.
     """
-    wall, ds = best_of(lambda: run_geardyn(system, omega, GEARDYN_PERIODS, rtol=RTOL, atol=ATOL))
-    gd_row = row(
-        "geardyn DOPRI5 + events",
-        omega,
-        f"rtol {RTOL:g}",
-        GEARDYN_PERIODS,
-        ds.attrs["solver_rhs_evals"] / GEARDYN_PERIODS,
-        wall,
-        f"disengagement {ds.attrs['disengagement_ratio']:.4f}",
-        ratio=1.0,
-    )
+    rows = []
+    for method in GEARDYN_METHODS:
+        wall, ds = best_of(
+            lambda m=method: run_geardyn(system, omega, GEARDYN_PERIODS, rtol=RTOL, atol=ATOL, method=m)
+        )
+        rows.append(
+            row(
+                geardyn_run(method),
+                omega,
+                f"rtol {RTOL:g}",
+                GEARDYN_PERIODS,
+                ds.attrs["solver_rhs_evals"] / GEARDYN_PERIODS,
+                wall,
+                f"disengagement {ds.attrs['disengagement_ratio']:.4f}",
+            )
+        )
+    base = rows[0]["time_per_period_s"]
+    for r in rows:
+        r["ratio"] = r["time_per_period_s"] / base
     model = ScipyGearBearing(system, omega)
     starts = [k * GEARDYN_PERIODS // SCIPY_WINDOWS for k in range(SCIPY_WINDOWS)]
-    wall_s, nfev, events, events_gd = 0.0, 0, 0, 0
+    states = []
+    events_gd = 0
     for n0 in starts:
         y0 = np.asarray(system.static_state(), dtype=float)
         if n0:
             y0 = np.asarray(run_geardyn(system, omega, n0, rtol=RTOL, atol=ATOL).attrs["final_state"])
-        w, (_, ev, _) = best_of(lambda y0=y0: model.run(y0, SCIPY_WINDOW, RTOL, ATOL))
-        wall_s, nfev, events = wall_s + w, nfev + model.nfev, events + ev
+        states.append(y0)
         window = run_geardyn(system, omega, SCIPY_WINDOW, rtol=RTOL, atol=ATOL, initial_state=y0)
         events_gd += n_events(window)
     periods = SCIPY_WINDOW * SCIPY_WINDOWS
-    per = wall_s / periods
-    sp_row = row(
-        "scipy solve_ivp RK45 + events",
-        omega,
-        f"rtol {RTOL:g}",
-        periods,
-        nfev / periods,
-        wall_s,
-        f"timed on {SCIPY_WINDOWS} × {SCIPY_WINDOW} periods from periods {', '.join(map(str, starts))}, "
-        f"extrapolated: {per * GEARDYN_PERIODS:,.0f} s for {GEARDYN_PERIODS:,}; {events} contact events "
-        f"(geardyn {events_gd})",
-        ratio=per / gd_row["time_per_period_s"],
-    )
-    return [gd_row, sp_row]
+    for method in SCIPY_METHODS:
+        wall_s, nfev, events = 0.0, 0, 0
+        for y0 in states:
+            w, (_, ev, _) = best_of(lambda y0=y0, m=method: model.run(y0, SCIPY_WINDOW, RTOL, ATOL, method=m))
+            wall_s, nfev, events = wall_s + w, nfev + model.nfev, events + ev
+        per = wall_s / periods
+        rows.append(
+            row(
+                scipy_run(method),
+                omega,
+                f"rtol {RTOL:g}",
+                periods,
+                nfev / periods,
+                wall_s,
+                f"timed on {SCIPY_WINDOWS} × {SCIPY_WINDOW} periods from periods {', '.join(map(str, starts))}, "
+                f"extrapolated: {per * GEARDYN_PERIODS:,.0f} s for {GEARDYN_PERIODS:,}; {events} contact events "
+                f"(geardyn {events_gd})",
+                ratio=per / base,
+            )
+        )
+    return rows
 
 
 def bench_rk4(system) -> tuple[list[dict], dict]:
-    """RK4 (with events; blind) at the steps per period matching DOPRI5's error at rtol 1e-8."""
+    """RK4 (with events; blind) at the steps per period matching the default method's error at
+    rtol 1e-8."""
 
     def delta_error(method, spp):
         wall, ds = timed(
@@ -320,7 +352,7 @@ def bench_rk4(system) -> tuple[list[dict], dict]:
     note = f"error of δ(end) {{:.1e}} b after {RK4_PERIODS} periods"
     wall, ds = best_of(lambda: run_geardyn(system, RK4_OMEGA, RK4_TIMING_PERIODS, rtol=RTOL, atol=ATOL))
     dp = row(
-        "geardyn DOPRI5 + events",
+        geardyn_run(),
         RK4_OMEGA,
         f"rtol {RTOL:g}",
         RK4_TIMING_PERIODS,
@@ -348,7 +380,7 @@ def bench_rk4(system) -> tuple[list[dict], dict]:
         RK4_TIMING_PERIODS,
         ds.attrs["solver_rhs_evals"] / RK4_TIMING_PERIODS,
         wall,
-        note.format(err) + ": fewest steps reaching DOPRI5's",
+        note.format(err) + f": fewest steps reaching {LABEL[DEFAULT_METHOD]}'s",
         ratio=wall / RK4_TIMING_PERIODS / dp["time_per_period_s"],
     )
 
@@ -363,7 +395,7 @@ def bench_rk4(system) -> tuple[list[dict], dict]:
     spp = max(sweep)
     (err, wall, rhs), reached = sweep[spp], sweep[spp][0] <= target
     verdict = (
-        "reaches DOPRI5's" if reached else f"does NOT reach {target:.1e} within 2^{spp.bit_length() - 1}"
+        f"reaches {LABEL[DEFAULT_METHOD]}'s" if reached else f"does NOT reach {target:.1e} within 2^{spp.bit_length() - 1}"
     )
     bl = row(
         "geardyn RK4 blind (paper)",
@@ -376,7 +408,7 @@ def bench_rk4(system) -> tuple[list[dict], dict]:
         ratio=wall / RK4_PERIODS / dp["time_per_period_s"],
     )
     info = {
-        "dopri5_error": target,
+        "default_error": target,
         "events_steps_per_period": hi,
         "blind_reached": reached,
         "blind_sweep": {k: v[0] for k, v in sweep.items()},
@@ -385,19 +417,23 @@ def bench_rk4(system) -> tuple[list[dict], dict]:
 
 
 def bench_long(system) -> list[dict]:
-    """The paper's 100,000-period disengagement run at two tolerances (atol its default 1e-10)."""
+    """The paper's 100,000-period disengagement run at two tolerances (atol its default 1e-10),
+    with the default method, and with DOPRI5 at rtol 1e-8."""
     rows = []
-    for rtol in (1e-6, 1e-8):
-        wall, ds = best_of(lambda rtol=rtol: run_geardyn(system, 0.95, LONG_PERIODS, rtol=rtol, atol=ATOL))
+    for method, rtol in ((DEFAULT_METHOD, 1e-6), (DEFAULT_METHOD, 1e-8), ("dopri5", 1e-8)):
+        wall, ds = best_of(
+            lambda rtol=rtol, m=method: run_geardyn(system, 0.95, LONG_PERIODS, rtol=rtol, atol=ATOL, method=m)
+        )
         result = (
             f"disengagement {ds.attrs['disengagement_ratio']:.5f}, "
             f"{ds.attrs['impacts_per_period']:.4f} impacts/period"
         )
-        if rtol == 1e-6:
-            result += f"; target ≤ 2 s {'met' if wall <= 2.0 else 'MISSED'}"
+        if method == DEFAULT_METHOD:
+            target = 2.0 if rtol == 1e-6 else 1.2
+            result += f"; target ≤ {target:g} s {'met' if wall <= target else 'MISSED'}"
         rows.append(
             row(
-                "geardyn DOPRI5 + events, long run",
+                geardyn_run(method) + ", long run",
                 0.95,
                 f"rtol {rtol:g}",
                 LONG_PERIODS,
@@ -441,7 +477,7 @@ def main() -> dict:
 
     print(
         f"Gear-bearing dynamics, preset chen2026 (DTVMS, μ = 0.1), from the static state, atol {ATOL:g}. "
-        "× geardyn: time per period over geardyn DOPRI5's at the same Ω (scipy / geardyn, RK4 / geardyn). "
+        f"× geardyn: time per period over geardyn {LABEL[DEFAULT_METHOD]}'s (the default) at the same Ω. "
         "Best of 3, except blind RK4 (single runs).\n"
     )
     print_table(rows)
@@ -458,15 +494,18 @@ def main() -> dict:
         f"tolerances and h_max = T/4 as geardyn. Target scipy / geardyn ≥ 600 at rtol {RTOL:g}."
     )
     print(
-        f"RK4 at DOPRI5's accuracy: Ω = {RK4_OMEGA} (period-1 attractor), |δ(end) − δ_ref(end)| after "
-        f"{RK4_PERIODS} periods, reference DOPRI5 rtol 1e-12. Blind sweep (steps/period: error): "
+        f"RK4 at {LABEL[DEFAULT_METHOD]}'s accuracy: Ω = {RK4_OMEGA} (period-1 attractor), "
+        f"|δ(end) − δ_ref(end)| after {RK4_PERIODS} periods, reference rtol 1e-12. "
+        "Blind sweep (steps/period: error): "
         + ", ".join(f"{k}: {e:.1e}" for k, e in rk4["blind_sweep"].items())
     )
     by_run = {(r["run"], r["omega"]): r for r in rows}
-    scipy_ratio = {om: by_run["scipy solve_ivp RK45 + events", om]["ratio"] for om in (0.95, 0.99)}
+    scipy_ratio = {
+        (m, om): by_run[scipy_run(m), om]["ratio"] for m in SCIPY_METHODS for om in (0.95, 0.99)
+    }
     print(
         "scipy / geardyn: "
-        + ", ".join(f"{ratio:,.0f}× at Ω = {om:g}" for om, ratio in scipy_ratio.items())
+        + ", ".join(f"{m} {ratio:,.0f}× at Ω = {om:g}" for (m, om), ratio in scipy_ratio.items())
         + f" (target ≥ 600×); RK4 + events / geardyn: {rk4_rows[1]['ratio']:.1f}×; "
         f"RK4 blind / geardyn: {rk4_rows[2]['ratio']:,.0f}× at {rk4_rows[2]['tolerance']}"
         + ("" if rk4["blind_reached"] else ", still less accurate")

@@ -6,12 +6,13 @@ half gap 1; k = 1 + 0.2 cos Ωτ; ζ = 0.05, F_m = 0.1, F_a = 0.2; damping in ev
 DOPRI5 at rtol 1e-8 / atol 1e-10 and located dead-zone kinks: 10,000 mesh periods at Ω = 1 from
 rest, the first 500 discarded. The same model in geardyn: the torsional form, a `fourier` κ with
 k̄ = a0, one transmission-error harmonic e = F_a b cos Ωτ (δ'' = … − e'' gives the forcing),
-`mesh_damping = "always"`, μ = 0, from δ = δ' = 0.
+`mesh_damping = "always"`, μ = 0, from δ = δ' = 0. geardyn runs with its default method
+(DOP853) and with DOPRI5, the kernel's method (the like-for-like comparison of the machinery).
 
 Give the kernel's source file: `python benchmarks/bench_kernel.py PATH/TO/main.rs` (or set
 GEARDYN_REFERENCE_KERNEL); it is built in a temporary folder with cargo. Prints the wall times
-(best of 5, the two interleaved), RHS evaluations, ns per RHS, the ratio, and the agreement of
-the time fraction in the dead zone and of the final state.
+(best of 5, the three interleaved), RHS evaluations, ns per RHS, the ratios, and the agreement
+of the time fraction in the dead zone and of the final state.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from pathlib import Path
 
 import geardyn as gd
 from geardyn import _core
+from geardyn.options import DEFAULT_METHOD
 
 PERIODS, SKIP, OMEGA, REPS = 10_000, 500, 1.0, 5
 RTOL, ATOL = 1e-8, 1e-10
@@ -64,10 +66,9 @@ def geardyn_system() -> gd.GearBearingSystem:
     )
 
 
-def run_geardyn(system: gd.GearBearingSystem) -> tuple[float, dict]:
-    run = _core.Run(
-        solver=_core.Solver(rtol=RTOL, atol=ATOL), transient=SKIP, periods=PERIODS - SKIP, strobe_periods=16
-    )
+def run_geardyn(system: gd.GearBearingSystem, method: str) -> tuple[float, dict]:
+    solver = _core.Solver(method=method, rtol=RTOL, atol=ATOL)
+    run = _core.Run(solver=solver, transient=SKIP, periods=PERIODS - SKIP, strobe_periods=16)
     y0 = [FA, 0.0]  # δ = x − e = 0 and δ' = 0 at τ = 0 (e = F_a cos Ωτ over b)
     t0 = time.perf_counter()
     raw = system.core.simulate(OMEGA, y0, run)
@@ -81,33 +82,36 @@ def main(source: Path) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         exe = build_kernel(source, Path(tmp) / "kernel")
         run_kernel(exe)  # warm the file cache
-        run_geardyn(system)
-        kernel, ours = [], []
-        for _ in range(REPS):  # interleaved: both see the same machine load
-            k = run_kernel(exe)
-            kernel.append(k)
-            ours.append(run_geardyn(system))
+        methods = dict.fromkeys([DEFAULT_METHOD, "dopri5"])
+        kernel, ours = [], {m: [] for m in methods}
+        for _ in range(REPS):  # interleaved: all see the same machine load
+            kernel.append(run_kernel(exe))
+            for m in methods:
+                ours[m].append(run_geardyn(system, m))
     k_best = min(kernel, key=lambda r: min(r["times"]) if "times" in r else r["time"])
     k_time = min(k_best["times"]) if "times" in k_best else k_best["time"]
-    g_time, raw = min(ours, key=lambda r: r[0])
     k_rhs = k_best.get("nrhs") or k_best.get("rhs")
-    g_rhs = raw["stats"]["rhs_evals"]
     period = 2 * math.pi / OMEGA
-    dz = raw["mode_time"][1] / raw["recorded_time"]
-    # the kernel's x is δ; ours is δ + e
-    x_end = raw["final_state"][0] - FA * math.cos(OMEGA * period * PERIODS)
     result = {
         "kernel_s": k_time,
-        "geardyn_s": g_time,
-        "ratio": g_time / k_time,
         "kernel_rhs": k_rhs,
-        "geardyn_rhs": g_rhs,
         "kernel_ns_per_rhs": 1e9 * k_time / k_rhs,
-        "geardyn_ns_per_rhs": 1e9 * g_time / g_rhs,
-        "dead_zone_fraction": {"kernel": k_best["dzfrac"], "geardyn": dz},
-        "final_delta": {"kernel": k_best["xend"], "geardyn": x_end},
+        "kernel_dead_zone_fraction": k_best["dzfrac"],
+        "kernel_final_delta": k_best["xend"],
         "load_average": os.getloadavg(),
     }
+    for m, runs in ours.items():
+        g_time, raw = min(runs, key=lambda r: r[0])
+        g_rhs = raw["stats"]["rhs_evals"]
+        result[f"geardyn_{m}"] = {
+            "s": g_time,
+            "ratio_to_kernel": g_time / k_time,
+            "rhs": g_rhs,
+            "ns_per_rhs": 1e9 * g_time / g_rhs,
+            "dead_zone_fraction": raw["mode_time"][1] / raw["recorded_time"],
+            # the kernel's x is δ; ours is δ + e
+            "final_delta": raw["final_state"][0] - FA * math.cos(OMEGA * period * PERIODS),
+        }
     print(json.dumps(result, indent=2))
     return result
 

@@ -52,15 +52,8 @@ def test_the_preset_reproduces_its_calibration_objective(base):
     builds of the core), hence 0.02 there and in J. (Re-running the search itself need not land on
     the same point: its path depends on the last bits of every objective; docs/calibration.md.)"""
     c = tomllib.loads(preset_path("chen2026").read_text())["calibration"]
-    settings = cal.Settings(
-        seed=c["seed"],
-        budget=c["budget"],
-        initial=c["initial"],
-        points=c["points"],
-        transient=c["transient"],
-        record=c["record"],
-        rtol=c["rtol"],
-    )
+    record = cal.CalibrationRecord(**c)
+    settings = cal.Settings(**{k: getattr(record, k) for k in cal.Settings.model_fields})
     got = cal.objective(base, settings)
     assert got["sequence_score"] == pytest.approx(c["sequence_score"], abs=1e-6)
     assert got["d_p1"] == pytest.approx(c["d_p1"], abs=1e-3)
@@ -198,7 +191,8 @@ def test_the_paper_stiffness_preset_reproduces_its_route_objective(paper_base):
     with round-off (as for the sweep objective), hence 0.02 there and 0.4 in J (0.02 / 0.05)."""
     c = tomllib.loads(preset_path("chen2026-paper-stiffness").read_text())["calibration"]
     assert c["method"] == "route"
-    settings = cal.RouteSettings(**{k: c[k] for k in cal.RouteSettings.model_fields})
+    record = cal.CalibrationRecord(**c)
+    settings = cal.RouteSettings(**{k: getattr(record, k) for k in cal.RouteSettings.model_fields})
     got = cal.route_objective(paper_base, settings)
     for name in cal.ROUTE_TARGETS:
         recorded, now = c.get(f"omega_{name}"), got[f"omega_{name}"]

@@ -412,10 +412,13 @@ def test_parallel_continuation_is_the_serial_chain(paper, model):
     """The default sweep (segments in parallel, each started speculatively and accepted only if
     the true continuation across its seam lands on the same attractor) against one serial chain,
     both directions, on the preset: every value periodic in both is the same orbit (period and
-    Poincaré set within the classification tolerance), and the classes agree almost everywhere —
-    where both are settled and neither is near a transition, everywhere. Where chaos coexists with
-    a periodic orbit, which one a chain follows is decided by its own history (a chain from another
-    start, or at another tolerance, differs there too): speculation may then pick the other one."""
+    Poincaré set within the classification tolerance), and the classes agree almost everywhere.
+    Where a long chaotic transient competes with a periodic orbit, the Ω at which a chain falls
+    into the orbit is decided by its own history (a chain from another start, at another tolerance
+    or with another method differs there too; on the FTTVMS down sweep the chaos lasts thousands of
+    periods at Ω = 0.962, where the serial chain is already on the P-2 orbit): speculation may then
+    pick the other one. So the classes may differ only there: in at most two runs of consecutive
+    values per direction, each aperiodic against periodic, over at most 7 % of the grid."""
     from geardyn.analysis import same_section_set
 
     grid = np.linspace(0.95, 1.0, 201)
@@ -426,7 +429,13 @@ def test_parallel_continuation_is_the_serial_chain(paper, model):
     for d in ("up", "down"):
         s, p = serial.sel(direction=d), parallel.sel(direction=d)
         same_class = s.motion.values == p.motion.values
-        assert same_class.mean() >= 0.95, (d, s.motion.values[~same_class], grid[~same_class])
+        differ = np.flatnonzero(~same_class)
+        assert same_class.mean() >= 0.93, (d, s.motion.values[differ], grid[differ])
+        runs = np.split(differ, np.flatnonzero(np.diff(differ) > 1) + 1) if differ.size else []
+        assert len(runs) <= 2, (d, grid[differ])
+        for i in differ:
+            codes = sorted((int(s.motion_code.values[i]) > 0, int(p.motion_code.values[i]) > 0))
+            assert codes == [False, True], (d, grid[i], s.motion.values[i], p.motion.values[i])
         for i in np.flatnonzero(same_class & (s.motion_code.values > 0)):
             n = int(s.motion_code.values[i])
             a = s.section_state.values[i][: int(s.section_count.values[i])][-n:]

@@ -42,6 +42,7 @@ import numpy as np
 from pydantic import BaseModel, Field
 
 from geardyn.config import STRICT, quantity, schema
+from geardyn.options import DEFAULT_METHOD, METHODS
 from geardyn.io import to_json
 from geardyn.outdir import write_text
 from geardyn.system import GearBearingSystem
@@ -110,6 +111,9 @@ def paper_classes(omega: float) -> set[str]:
 #: sweep reports is "aperiodic"; its class needs an exponent).
 SPECTRAL_QP_FRACTION = 0.6
 
+#: An integration method by name (`geardyn.options.METHODS`).
+Integrator = Literal[METHODS]
+
 
 def scored_class(motion: str, line_fraction: float) -> str:
     """The class the objective scores (see SPECTRAL_QP_FRACTION)."""
@@ -145,6 +149,7 @@ class Settings(BaseModel):
     transient: int = quantity(300, ge=0, unit="mesh periods", description="discarded per Ω value")
     record: int = quantity(64, ge=1, unit="mesh periods", description="recorded per Ω value")
     rtol: float = quantity(1e-7, gt=0, lt=1, unit="1", description="relative tolerance of the sweep")
+    integrator: Integrator = Field(DEFAULT_METHOD, description="integration method of the sweep")
 
 
 DEFAULT_SETTINGS = Settings()
@@ -164,6 +169,7 @@ def objective(system: GearBearingSystem, s: Settings, threads: int | None = None
         chain_length=len(grid),
         rtol=s.rtol,
         atol=s.rtol * 1e-2,
+        method=s.integrator,
         threads=threads,
     )
     up = ds.sel(direction="up")
@@ -417,6 +423,7 @@ class RouteSettings(BaseModel):
     step: float = quantity(1e-3, gt=0, le=0.01, unit="1", description="Ω step of the continuation")
     tol: float = quantity(1e-6, gt=0, le=1e-3, unit="1", description="Ω accuracy of a located bifurcation")
     rtol: float = quantity(1e-9, gt=0, lt=1e-6, unit="1", description="relative tolerance of the shooting")
+    integrator: Integrator = Field(DEFAULT_METHOD, description="integration method of every run")
     transient: int = quantity(
         150, ge=0, unit="mesh periods", description="discarded before a disengagement run"
     )
@@ -453,6 +460,8 @@ class CalibrationRecord(BaseModel):
     transient: int = quantity(ge=0, unit="mesh periods", description="discarded per Ω value (per run)")
     record: int = quantity(ge=1, unit="mesh periods", description="recorded per Ω value (per run)")
     rtol: float = quantity(gt=0, lt=1, unit="1", description="relative tolerance of the sweep (the shooting)")
+    # a record without it was computed before DOP853 became the default
+    integrator: Integrator = Field("dopri5", description="integration method of the search's runs")
     objective: float = quantity(unit="1", description="J of the best candidate (smaller is better)")
     sequence_score: float | None = _optional(
         "1", "sweep: S, agreement of the motion classes with the paper's sequence", ge=0, le=1
@@ -496,6 +505,7 @@ def _start_state(system: GearBearingSystem, omega: float, s: RouteSettings) -> n
         samples_per_period=0,
         record_events=False,
         lyapunov_periods=0,
+        method=s.integrator,
     )
     return np.asarray(ds.attrs["final_state"])
 
@@ -578,6 +588,7 @@ def _disengagement(system, omega, state, s: RouteSettings) -> tuple[float, np.nd
         record_events=False,
         lyapunov_periods=0,
         rtol=1e-7,
+        method=s.integrator,
     )
     return float(ds.attrs["disengagement_ratio"]), np.asarray(ds.attrs["final_state"])
 
@@ -621,7 +632,7 @@ def route_objective(system: GearBearingSystem, s: RouteSettings = DEFAULT_ROUTE)
 
     t0 = time.perf_counter()
     w0, w1 = ROUTE_RANGE
-    solver = Solver(rtol=s.rtol, atol=s.rtol * 1e-2)
+    solver = Solver(method=s.integrator, rtol=s.rtol, atol=s.rtol * 1e-2)
     failure = ""
     try:
         start = _start_state(system, w0, s)

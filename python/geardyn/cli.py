@@ -23,6 +23,7 @@ from geardyn import outdir
 from geardyn.options import (
     CLASSIFICATION,
     DAMAGE_DEFAULTS,
+    DEFAULT_METHOD,
     FREQUENCY_DEFAULTS,
     RESPONSE_PERIODS,
     SETTLE_MIN_POINTS,
@@ -202,7 +203,9 @@ StiffnessOpt = Annotated[
     ),
 ]
 Omega = Annotated[float, typer.Option("--omega", help="dimensionless mesh frequency Ω = ω_h/ω_n")]
-Rtol = Annotated[float, typer.Option("--rtol", help="relative tolerance of DOPRI5 (dimensionless states)")]
+Rtol = Annotated[
+    float, typer.Option("--rtol", help="relative tolerance (dimensionless states)")
+]
 
 
 @app.command()
@@ -222,8 +225,12 @@ def response(
     ] = None,
     samples: Annotated[int, typer.Option("--samples", help="samples per mesh period")] = 128,
     method: Annotated[
-        str, typer.Option(help="dopri5 | rk4 (the paper's, blind to events) | rk4-events")
-    ] = "dopri5",
+        str,
+        typer.Option(
+            help="dop853 | dopri5 (event-driven Dormand–Prince 8th / 5th order) | rk4 (the paper's, "
+            "blind to events) | rk4-events"
+        ),
+    ] = DEFAULT_METHOD,
     rtol: Rtol = 1e-8,
     out: Out = Path("out/response"),
     as_json: Json = False,

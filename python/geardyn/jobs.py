@@ -18,7 +18,7 @@ from geardyn.analysis import run_option
 from geardyn.config import stiffness_settings
 from geardyn.geometry import GearPair
 from geardyn.io import to_json, write_netcdf
-from geardyn.options import CLASSIFICATION, response_periods
+from geardyn.options import CLASSIFICATION, DEFAULT_METHOD, response_periods
 from geardyn.outdir import result_files, write_csv, write_text
 from geardyn.stiffness import fourier_fit, mesh_stiffness
 from geardyn.stiffness.mesh import GEARS
@@ -257,7 +257,7 @@ def response(
     transient: int = CLASSIFICATION["transient"],
     periods: int | None = None,
     samples_per_period: int = 128,
-    method: str = "dopri5",
+    method: str = DEFAULT_METHOD,
     rtol: float = 1e-8,
 ) -> dict:
     """Response job: time history, phase portrait with Poincaré points, spectrum, mesh force.

@@ -45,7 +45,16 @@ from typing import Any
 import numpy as np
 
 from geardyn import _core
-from geardyn.options import CLASSIFICATION, Run, check_omega, check_omegas, motion_name, plain, solver
+from geardyn.options import (
+    CLASSIFICATION,
+    DEFAULT_METHOD,
+    Run,
+    check_omega,
+    check_omegas,
+    motion_name,
+    plain,
+    solver,
+)
 from geardyn.outdir import fingerprint, in_use_error, lock_store
 from geardyn.sweep import MOTION_FLAGS, SETTLED_FLAGS
 from geardyn.system import GearBearingSystem
@@ -257,7 +266,7 @@ def plan_map(
     # without continuation every point starts afresh: chains of one point, any chunking
     length = chain_length if continuation else 1
     options = _core.Sweep(
-        run=Run(solver=solver("dopri5", rtol, atol), transient=transient, periods=record),
+        run=Run(solver=solver(DEFAULT_METHOD, rtol, atol), transient=transient, periods=record),
         section="stroboscopic",
         continuation=bool(continuation),
         chain_length=length,
@@ -318,9 +327,7 @@ def _run(plan: MapPlan, fixed: tuple[tuple[str, float], ...], a: int, b: int, th
         y0 = _system(plan, (*fixed, (name, axis[0]))).static_state()
         scale = np.array([used[i].scale_length for i in range(a, b)])
     chains = (a // length, -(-b // length))
-    raw = _core.sweep_points(
-        models, omegas, y0.tolist(), plan.options.with_(threads=threads, chains=chains)
-    )
+    raw = _core.sweep_points(models, omegas, y0.tolist(), plan.options.with_(threads=threads, chains=chains))
     count = raw["section_count"].astype(np.int64)
     delta = raw["section"][:, :, 0]  # δ/b_c on the stroboscopic section, NaN-padded
     has = np.arange(delta.shape[1])[None, :] < count[:, None]

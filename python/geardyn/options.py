@@ -20,6 +20,9 @@ Classify = _core.Classify
 
 EVENT_KINDS: tuple[str, ...] = tuple(_core.EVENT_KINDS)
 MODES: tuple[str, ...] = tuple(_core.MODES)
+#: Integration methods by name, and the default (the core's).
+METHODS: tuple[str, ...] = tuple(_core.METHODS)
+DEFAULT_METHOD: str = _core.Solver().method
 OBSERVABLES: tuple[str, ...] = tuple(_core.OBSERVABLES)
 SIGNAL_COLUMNS: tuple[str, ...] = tuple(_core.SIGNAL_COLUMNS)
 FAILURE_NAMES: tuple[str, ...] = tuple(_core.FAILURE_NAMES)

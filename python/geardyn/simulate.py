@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Literal
 
 import numpy as np
 
 from geardyn.options import (
     CLASSIFICATION,
+    DEFAULT_METHOD,
     EVENT_KINDS,
     MODES,
     OBSERVABLES,
@@ -29,8 +29,6 @@ from geardyn.options import (
     solver,
 )
 from geardyn.system import STATE_NAMES, GearBearingSystem
-
-Method = Literal["dopri5", "rk4", "rk4-events"]
 
 
 def _check_int(name: str, value, lo: int, hi: int) -> int:
@@ -104,7 +102,7 @@ def simulate(
     transient: int = CLASSIFICATION["transient"],
     periods: int = 100,
     samples_per_period: int = 64,
-    method: Method = "dopri5",
+    method: str = DEFAULT_METHOD,
     rtol: float | None = None,
     atol: float | None = None,
     initial_state=None,

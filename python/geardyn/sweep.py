@@ -38,6 +38,7 @@ import numpy as np
 from geardyn import _core
 from geardyn.options import (
     CLASSIFICATION,
+    DEFAULT_METHOD,
     EVENT_KINDS,
     FAILURE_NAMES,
     MOTION_NAMES,
@@ -96,7 +97,7 @@ def bifurcation(
     direction: str = "up",
     continuation: bool = True,
     stiffness: str | None = None,
-    method: str = "dopri5",
+    method: str = DEFAULT_METHOD,
     rtol: float | None = None,
     atol: float | None = None,
     lyapunov_periods: int = CLASSIFICATION["lyapunov_periods"],

@@ -111,6 +111,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("IntegrationError", m.py().get_type::<IntegrationError>())?;
     m.add("EVENT_KINDS", EventKind::ALL.map(EventKind::name).to_vec())?;
     m.add("MODES", vec!["drive", "separated", "back"])?;
+    m.add("METHODS", options::METHODS.to_vec())?;
     m.add("MESH_DAMPING_MODES", MeshDamping::ALL.map(MeshDamping::name).to_vec())?;
     m.add("OBSERVABLES", Observables::NAMES.to_vec())?;
     m.add("SIGNAL_COLUMNS", Signal::NAMES.to_vec())?;

@@ -54,12 +54,26 @@ impl Form {
     }
 }
 
+/// The methods by their Python names (one list: parsing, naming and the error message).
+pub const METHODS: [&str; 4] = ["dop853", "dopri5", "rk4-events", "rk4"];
+
 fn method_name(m: &Method) -> &'static str {
     match m {
-        Method::Dopri5 { .. } => "dopri5",
-        Method::Rk4Events { .. } => "rk4-events",
-        Method::Rk4Blind { .. } => "rk4",
+        Method::Dop853 { .. } => METHODS[0],
+        Method::Dopri5 { .. } => METHODS[1],
+        Method::Rk4Events { .. } => METHODS[2],
+        Method::Rk4Blind { .. } => METHODS[3],
     }
+}
+
+fn parse_method(name: &str, rtol: f64, atol: f64, steps_per_period: u32) -> Result<Method, Error> {
+    Ok(match name {
+        "dop853" => Method::Dop853 { rtol, atol },
+        "dopri5" => Method::Dopri5 { rtol, atol },
+        "rk4-events" => Method::Rk4Events { steps_per_period },
+        "rk4" => Method::Rk4Blind { steps_per_period },
+        other => return Err(Error::invalid("method", format!("must be one of {METHODS:?}, got {other:?}"))),
+    })
 }
 
 /// How to integrate: method, tolerances, fixed-step count, step budget.
@@ -79,12 +93,13 @@ pub struct Solver {
 
 #[pymethods]
 impl Solver {
-    /// method: "dopri5" (event-driven Dormand–Prince 5(4)), "rk4-events" (fixed-step RK4 with
-    /// located events) or "rk4" (fixed-step RK4 blind to events, the paper's); rtol, atol for
-    /// dopri5 (atol default: 1e-2·rtol); steps_per_period for the RK4 methods;
+    /// method: "dop853" (event-driven Dormand–Prince 8(5,3), the default), "dopri5"
+    /// (event-driven Dormand–Prince 5(4)), "rk4-events" (fixed-step RK4 with located events) or
+    /// "rk4" (fixed-step RK4 blind to events, the paper's); rtol, atol for the adaptive methods
+    /// (atol default: 1e-2·rtol); steps_per_period for the RK4 methods;
     /// max_steps_per_period: a mesh period needing more accepted steps fails.
     #[new]
-    #[pyo3(signature = (*, method = "dopri5", rtol = Tolerances::default().rtol, atol = None,
+    #[pyo3(signature = (*, method = method_name(&Method::DEFAULT), rtol = Tolerances::default().rtol, atol = None,
                         steps_per_period = STEPS_PER_PERIOD, max_steps_per_period = MAX_STEPS_PER_PERIOD))]
     fn new(
         method: &str,
@@ -94,17 +109,7 @@ impl Solver {
         max_steps_per_period: u64,
     ) -> PyResult<Self> {
         let atol = atol.unwrap_or(ATOL_PER_RTOL * rtol);
-        let method = match method {
-            "dopri5" => Method::Dopri5 { rtol, atol },
-            "rk4" => Method::Rk4Blind { steps_per_period },
-            "rk4-events" => Method::Rk4Events { steps_per_period },
-            other => {
-                return Err(to_py(Error::invalid(
-                    "method",
-                    format!("must be 'dopri5', 'rk4' or 'rk4-events', got {other:?}"),
-                )))
-            }
-        };
+        let method = parse_method(method, rtol, atol, steps_per_period).map_err(to_py)?;
         Tolerances::new(rtol, atol).map_err(to_py)?;
         let s = Self { method, rtol, atol, steps_per_period, max_steps_per_period };
         s.options(0, 1).validate().map_err(to_py)?;
@@ -146,7 +151,7 @@ impl Default for Solver {
     fn default() -> Self {
         let Tolerances { rtol, atol } = Tolerances::default();
         Self {
-            method: Method::Dopri5 { rtol, atol },
+            method: Method::DEFAULT,
             rtol,
             atol,
             steps_per_period: STEPS_PER_PERIOD,

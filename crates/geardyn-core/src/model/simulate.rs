@@ -12,7 +12,7 @@
 use super::{Contact, Form, GearModel, Mode, Power};
 use crate::control::{push_row, reserve_rows, CancelToken, POLL_STEPS};
 use crate::error::{Error, Failure, Result};
-use crate::ode::{first_crossing_from, time_tol, Dopri5, Limits, OdeSystem, Rk4, Stats, Stepper, Tolerances};
+use crate::ode::{brent_root, first_crossing_from, time_tol, Dop853, Dopri5, Limits, OdeSystem, Rk4, Stats, Stepper, Tolerances};
 
 /// Contact events, as logged.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -52,6 +52,9 @@ impl EventKind {
 /// Integration method.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Method {
+    /// Dormand–Prince 8(5,3) (DOP853), exact time events, state events located on its
+    /// 7th-order dense output.
+    Dop853 { rtol: f64, atol: f64 },
     /// Dormand–Prince 5(4), exact time events, located state events.
     Dopri5 { rtol: f64, atol: f64 },
     /// Classical RK4 with fixed steps (T / steps_per_period), exact time events, state events
@@ -59,6 +62,12 @@ pub enum Method {
     Rk4Events { steps_per_period: u32 },
     /// Classical RK4 with fixed steps stepping blindly over every event (the paper's method).
     Rk4Blind { steps_per_period: u32 },
+}
+
+impl Method {
+    /// DOP853 at the default tolerances: at rtol 1e-8 it is as accurate as DOPRI5 on the gear
+    /// models with 0.4–0.5× its right-hand-side evaluations (docs/performance.md).
+    pub const DEFAULT: Method = Method::Dop853 { rtol: Tolerances::DEFAULT.rtol, atol: Tolerances::DEFAULT.atol };
 }
 
 /// What to integrate and record.
@@ -111,7 +120,7 @@ impl Default for Options {
             periods: 1,
             samples_per_period: 0,
             strobe_phase: 0.0,
-            method: Method::Dopri5 { rtol: 1e-8, atol: 1e-10 },
+            method: Method::DEFAULT,
             record_events: false,
             strobe_periods: None,
             strobe_every: None,
@@ -149,7 +158,7 @@ impl Options {
             return Err(Error::invalid("strobe_every", "must be ≥ 1 mesh period"));
         }
         match self.method {
-            Method::Dopri5 { rtol, atol } => {
+            Method::Dop853 { rtol, atol } | Method::Dopri5 { rtol, atol } => {
                 Tolerances::new(rtol, atol)?;
             }
             Method::Rk4Events { steps_per_period } | Method::Rk4Blind { steps_per_period } => {
@@ -345,6 +354,10 @@ const GL5: [(f64, f64); 5] = [
     (0.953_089_922_969_332, 0.118_463_442_528_094_5),
 ];
 
+/// Time tolerance of a turning point of δ, relative to the step: the extreme value is off by
+/// O(tolerance²), far below the integration error.
+const TURN_TOL: f64 = 1e-6;
+
 /// Integrate the model from `y0` (local time 0 of period 0) according to `opts`.
 pub fn simulate<const N: usize, F: Form<N>>(
     model: &mut GearModel<'_, F>,
@@ -360,6 +373,10 @@ pub fn simulate<const N: usize, F: Form<N>>(
     let max_steps = opts.max_steps_per_period.saturating_mul(opts.transient + opts.periods).saturating_mul(2);
     let limits = Limits { max_steps, h_min: 0.0, h_max: opts.max_step_fraction * period };
     match opts.method {
+        Method::Dop853 { rtol, atol } => {
+            let st = Dop853::<N>::new(Tolerances::new(rtol, atol)?, limits)?;
+            Driver::<N, F, _>::new(model, st, opts).run(y0)
+        }
         Method::Dopri5 { rtol, atol } => {
             let st = Dopri5::<N>::new(Tolerances::new(rtol, atol)?, limits)?;
             Driver::<N, F, _>::new(model, st, opts).run(y0)
@@ -676,6 +693,7 @@ where
         if inside(d0) && inside(d1) && start.ddelta * end.ddelta > 0.0 {
             return None;
         }
+        self.st.densify(&*self.model);
         let tol = time_tol(t1);
         let upper = |t: f64| self.delta_at(t) - b;
         let lower = |t: f64| self.delta_at(t) + b;
@@ -750,6 +768,10 @@ where
         }
         let period = self.model.period();
         let spp = self.opts.samples_per_period;
+        let sample_due = spp > 0 && period * (self.next_sample as f64 / spp as f64) <= t1;
+        if sample_due || self.opts.signal || self.opts.energy {
+            self.st.densify(&*self.model);
+        }
         if spp > 0 {
             let mut buf = [0.0; N];
             while self.next_sample < spp {
@@ -790,23 +812,35 @@ where
         Ok(())
     }
 
-    /// The step's share of the signal statistics ([`Signal`]).
+    /// The step's share of the signal statistics ([`Signal`]): moments by Gauss–Legendre; the
+    /// extremes at the nodes, the step ends and every turning point of δ between them, located
+    /// as a root of δ' on the dense output (a long step would otherwise cut off its peaks).
     fn account_signal(&mut self, t0: f64, t1: f64) {
         let Some(mut s) = self.out.signal else { return };
-        let mut buf = [0.0; N];
         let h = t1 - t0;
-        for (x, w) in GL5 {
-            self.st.dense(t0 + x * h, &mut buf);
-            let c = self.contact(t0 + x * h, &buf);
+        let at = |t: f64| {
+            let mut buf = [0.0; N];
+            self.st.dense(t, &mut buf);
+            self.contact(t, &buf)
+        };
+        let mut prev = (t0, at(t0));
+        s.extremes(prev.1.delta, prev.1.force);
+        for (i, (x, w)) in GL5.into_iter().chain([(1.0, 0.0)]).enumerate() {
+            let t = if i == GL5.len() { t1 } else { t0 + x * h };
+            let c = at(t);
             let d = c.delta - s.centre;
             s.mean_dev += w * h * d;
             s.mean_square_dev += w * h * d * d;
             s.extremes(c.delta, c.force);
-        }
-        for t in [t0, t1] {
-            self.st.dense(t, &mut buf);
-            let c = self.contact(t, &buf);
-            s.extremes(c.delta, c.force);
+            let (ta, ca) = prev;
+            if (ca.ddelta > 0.0) != (c.ddelta > 0.0) && ca.ddelta != 0.0 && c.ddelta != 0.0 {
+                let turn = brent_root(|t| at(t).ddelta, ta, t, ca.ddelta, c.ddelta, TURN_TOL * h);
+                if let Some(tr) = turn {
+                    let cr = at(tr);
+                    s.extremes(cr.delta, cr.force);
+                }
+            }
+            prev = (t, c);
         }
         self.out.signal = Some(s);
     }

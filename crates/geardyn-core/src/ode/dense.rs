@@ -1,17 +1,19 @@
-//! The interpolant of one accepted step (dense output), shared by DOPRI5 and RK4.
+//! The interpolant of one accepted step (dense output), shared by DOP853, DOPRI5 and RK4.
 //!
-//! Both methods use the same polynomial form in θ = (t − t₀)/h, θ₁ = 1 − θ:
+//! All methods use the same polynomial form in θ = (t − t₀)/h, θ₁ = 1 − θ:
 //!
 //! ```text
-//! y(θ) = θ₁·y₀ + θ·y₁ + θ·θ₁·(q₀ + θ·(q₁ + θ₁·q₂))
+//! y(θ) = θ₁·y₀ + θ·y₁ + θ·θ₁·(q₀ + θ·(q₁ + θ₁·(q₂ + θ·(q₃ + θ₁·(q₄ + θ·q₅)))))
 //! ```
 //!
-//! With q₀ = h·f₀ − (y₁ − y₀), q₁ = (y₁ − y₀) − h·f₁ − q₀ and q₂ = 0 this is the cubic Hermite
-//! interpolant of (y₀, f₀, y₁, f₁) (RK4); with q₂ = h·Σ dᵢ kᵢ it is Hairer's 4th-order continuous
-//! extension of DOPRI5 (`contd5`), which is the same expression expanded as
-//! `y₀ + θ(Δy + θ₁(q₀ + θ(q₁ + θ₁q₂)))`. The form above is used instead because it reproduces
+//! With q₀ = h·f₀ − (y₁ − y₀), q₁ = (y₁ − y₀) − h·f₁ − q₀ and q₂ … q₅ = 0 this is the cubic
+//! Hermite interpolant of (y₀, f₀, y₁, f₁) (RK4); with q₂ = h·Σ dᵢ kᵢ (q₃ … q₅ = 0) it is
+//! Hairer's 4th-order continuous extension of DOPRI5 (`contd5`); with q₂ … q₅ from the three
+//! extra stages it is the 7th-order extension of DOP853 (`contd8`). Hairer writes it as
+//! `y₀ + θ(Δy + θ₁(q₀ + θ(q₁ + …)))`; the form above is used instead because it reproduces
 //! the end points bit-exactly: θ = 0 gives y₀ and θ = 1 gives y₁ (the products with 0 vanish),
 //! so `dense(t_prev) == y_prev` and `dense(t) == y` with no rounding of `y₀ + (y₁ − y₀)`.
+//! Zero high coefficients leave the lower-order values bit for bit as they were (x + 0 = x).
 
 #![allow(clippy::needless_range_loop)] // fixed-size arrays, several operands per index
 
@@ -27,14 +29,15 @@ pub struct DenseSegment<const N: usize> {
     y1: [f64; N],
     q0: [f64; N],
     q1: [f64; N],
-    q2: [f64; N],
+    /// q₂ … q₅ (zero beyond the method's degree).
+    q: [[f64; N]; 4],
 }
 
 impl<const N: usize> DenseSegment<N> {
     /// The degenerate segment at a single point (after a restart): evaluates to `y` at `t`.
     pub(crate) fn point(t: f64, y: &[f64; N]) -> Self {
         // h = 1 keeps θ finite; with y1 = y0 and q = 0 the value is y0 for any θ (exact at θ = 0).
-        Self { t0: t, t1: t, h: 1.0, y0: *y, y1: *y, q0: [0.0; N], q1: [0.0; N], q2: [0.0; N] }
+        Self { t0: t, t1: t, h: 1.0, y0: *y, y1: *y, q0: [0.0; N], q1: [0.0; N], q: [[0.0; N]; 4] }
     }
 
     /// Hermite data of a step from (t0, y0, f0) to (t1, y1, f1) of length h = t1 − t0, plus the
@@ -58,7 +61,22 @@ impl<const N: usize> DenseSegment<N> {
             q0[i] = h * f0[i] - dy;
             q1[i] = dy - h * f1[i] - q0[i];
         }
-        Self { t0, t1, h, y0: *y0, y1: *y1, q0, q1, q2: *q2 }
+        Self { t0, t1, h, y0: *y0, y1: *y1, q0, q1, q: [*q2, [0.0; N], [0.0; N], [0.0; N]] }
+    }
+
+    /// Set the corrections q₂ … q₅ of the 7th-order extension (DOP853, once its extra stages
+    /// are known).
+    #[inline]
+    pub(crate) fn set_high_order(&mut self, q: [[f64; N]; 4]) {
+        self.q = q;
+    }
+
+    /// q₀ + θ·(q₁ + θ₁·(q₂ + θ·(q₃ + θ₁·(q₄ + θ·q₅)))) of component i.
+    #[inline]
+    fn correction(&self, i: usize, th: f64, th1: f64) -> f64 {
+        let [q2, q3, q4, q5] = &self.q;
+        let r = q2[i] + th * (q3[i] + th1 * (q4[i] + th * q5[i]));
+        self.q0[i] + th * (self.q1[i] + th1 * r)
     }
 
     /// Start of the step.
@@ -93,8 +111,7 @@ impl<const N: usize> DenseSegment<N> {
         let th1 = 1.0 - th;
         let w = th * th1;
         for i in 0..N {
-            out[i] =
-                th1 * self.y0[i] + th * self.y1[i] + w * (self.q0[i] + th * (self.q1[i] + th1 * self.q2[i]));
+            out[i] = th1 * self.y0[i] + th * self.y1[i] + w * self.correction(i, th, th1);
         }
     }
 
@@ -107,8 +124,7 @@ impl<const N: usize> DenseSegment<N> {
         let p = th * th1;
         let mut acc = 0.0;
         for i in 0..N {
-            let yi =
-                th1 * self.y0[i] + th * self.y1[i] + p * (self.q0[i] + th * (self.q1[i] + th1 * self.q2[i]));
+            let yi = th1 * self.y0[i] + th * self.y1[i] + p * self.correction(i, th, th1);
             acc += w[i] * yi;
         }
         acc
@@ -121,11 +137,18 @@ impl<const N: usize> DenseSegment<N> {
         let th = (t - self.t0) / self.h;
         let th1 = 1.0 - th;
         let d = th1 - th; // d(θθ₁)/dθ = 1 − 2θ
+        let w = th * th1;
         let inv_h = 1.0 / self.h;
+        let [q2, q3, q4, q5] = &self.q;
         for i in 0..N {
-            let q = self.q0[i] + th * (self.q1[i] + th1 * self.q2[i]);
-            let dq = self.q1[i] + d * self.q2[i];
-            out[i] = (self.y1[i] - self.y0[i] + d * q + th * th1 * dq) * inv_h;
+            // nested from the inside: s = q₄ + θq₅, r = q₂ + θ(q₃ + θ₁s), q = q₀ + θ(q₁ + θ₁r)
+            let s = q4[i] + th * q5[i];
+            let ds = q5[i];
+            let r = q2[i] + th * (q3[i] + th1 * s);
+            let dr = q3[i] + d * s + w * ds;
+            let q = self.q0[i] + th * (self.q1[i] + th1 * r);
+            let dq = self.q1[i] + d * r + w * dr;
+            out[i] = (self.y1[i] - self.y0[i] + d * q + w * dq) * inv_h;
         }
     }
 }

@@ -10,10 +10,13 @@
 #![allow(clippy::needless_range_loop)] // fixed-size arrays, several operands per index
 
 use super::{
-    bad_limit, check_dim, cut_step, fastmath, integration_error, pairwise_sum, DenseSegment, Limits,
-    OdeSystem, Stats, Status, Stepper, Tolerances,
+    adaptive::{self, LANDING_STRETCH}, bad_limit, check_dim, cut_step, fastmath, pairwise_sum, DenseSegment, Limits, OdeSystem,
+    Stats, Status, Stepper, Tolerances,
 };
-use crate::error::{Error, Failure, Result};
+use crate::error::{Error, Result};
+
+/// Order of the solution (the initial-step heuristic scales with it).
+const ORDER: i32 = 5;
 
 // Nodes.
 const C2: f64 = 1.0 / 5.0;
@@ -69,9 +72,6 @@ const FACC2: f64 = 1.0 / 10.0;
 const LG_FACOLD_MIN: f64 = -13.287_712_379_549_449;
 /// log₂ SAFE: the safety factor enters the step-size factor's exponent.
 const LG_SAFE: f64 = -0.152_003_093_445_049_3;
-/// A proposed step reaching within 1 % of `t_limit` is stretched to land on it (as DOPRI5 does
-/// with its end point), instead of leaving a sliver step.
-const LANDING_STRETCH: f64 = 1.01;
 
 /// Adaptive Dormand–Prince 5(4) stepper of dimension N (see the [module docs](super)).
 ///
@@ -174,115 +174,6 @@ impl<const N: usize> Dopri5<N> {
         self.limits = limits;
         Ok(())
     }
-
-    /// Hairer's `hinit`: a step whose explicit-Euler error estimate is ~0.01 in the error norm,
-    /// refined by a second-derivative estimate from one extra RHS evaluation (counted).
-    fn initial_step<S: OdeSystem<N> + ?Sized>(&mut self, sys: &S) -> f64 {
-        let (t, y, f0) = (self.t, self.y, self.f);
-        let n = N as f64;
-        let mut sk = [0.0; N];
-        let (mut dnf, mut dny) = (0.0, 0.0);
-        for i in 0..N {
-            sk[i] = self.tol.atol + self.tol.rtol * y[i].abs();
-            dnf += (f0[i] / sk[i]).powi(2);
-            dny += (y[i] / sk[i]).powi(2);
-        }
-        let (dnf, dny) = ((dnf / n).sqrt(), (dny / n).sqrt());
-        let mut h = if dnf <= 1e-5 || dny <= 1e-5 { 1e-6 } else { 0.01 * dny / dnf };
-        h = h.min(self.limits.h_max);
-        let mut y1 = [0.0; N];
-        for i in 0..N {
-            y1[i] = y[i] + h * f0[i];
-        }
-        let mut f1 = [0.0; N];
-        sys.rhs(t + h, &y1, &mut f1);
-        self.stats.rhs_evals += 1;
-        self.stats.initial_steps += 1;
-        let mut d2 = 0.0;
-        for i in 0..N {
-            d2 += ((f1[i] - f0[i]) / sk[i]).powi(2);
-        }
-        let der2 = (d2 / n).sqrt() / h;
-        // f64::max ignores a NaN from a non-finite f1: then only the first guess is used.
-        let der12 = der2.max(dnf);
-        let h1 = if der12 <= 1e-15 { (h * 1e-3).max(1e-6) } else { (0.01 / der12).powf(0.2) };
-        let mut h = (100.0 * h).min(h1).min(self.limits.h_max);
-        if !(h.is_finite() && h > 0.0) {
-            h = 1e-6_f64.min(self.limits.h_max);
-        }
-        h.max(self.limits.h_min)
-    }
-
-    /// Off the hot path: anything that keeps the cached f(t, y) from being usable.
-    #[cold]
-    #[inline(never)]
-    fn prepare<S: OdeSystem<N> + ?Sized>(&mut self, sys: &S) -> Result<()> {
-        match self.status {
-            Status::Ready => Ok(()),
-            Status::Uninit => Err(Error::invalid("stepper", "reset(t, y) must be called before step")),
-            Status::BadState => Err(integration_error(
-                Failure::NonFinite,
-                "non-finite initial time or state given to reset".into(),
-                self.t,
-                &self.y,
-            )),
-            Status::BadRhs => Err(self.bad_rhs()),
-            Status::NeedRhs => {
-                sys.rhs(self.t, &self.y, &mut self.f);
-                self.stats.rhs_evals += 1;
-                self.stats.restarts += 1;
-                if super::all_finite(&self.f) {
-                    self.status = Status::Ready;
-                    Ok(())
-                } else {
-                    self.status = Status::BadRhs;
-                    Err(self.bad_rhs())
-                }
-            }
-        }
-    }
-
-    #[cold]
-    fn bad_rhs(&self) -> Error {
-        integration_error(
-            Failure::NonFinite,
-            format!("non-finite derivative f(t, y) at the step start: {:?}", self.f),
-            self.t,
-            &self.y,
-        )
-    }
-
-    #[cold]
-    #[inline(never)]
-    fn too_many_steps(&self) -> Error {
-        integration_error(
-            Failure::StepBudget,
-            format!(
-                "maximum number of steps exceeded (max_steps = {}: {} accepted, {} rejected)",
-                self.limits.max_steps, self.stats.steps, self.stats.rejected
-            ),
-            self.t,
-            &self.y,
-        )
-    }
-
-    #[cold]
-    #[inline(never)]
-    fn step_too_small(&self, h: f64, nonfinite: bool) -> Error {
-        let floor = self.limits.h_min.max(10.0 * f64::EPSILON * self.t.abs());
-        let why = if nonfinite {
-            "non-finite state or derivative in the trial steps; step size"
-        } else {
-            "step size too small (error tolerance cannot be met: blow-up, stiffness or an \
-             unhandled discontinuity?):"
-        };
-        integration_error(
-            if nonfinite { Failure::NonFinite } else { Failure::StepTooSmall },
-            format!("{why} h = {h:e} below the minimum {floor:e} (h_min = {:e})", self.limits.h_min),
-            self.t,
-            &self.y,
-        )
-    }
 }
 
 impl<const N: usize> Stepper<N> for Dopri5<N> {
@@ -292,27 +183,16 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
         self.seg = DenseSegment::point(t, y);
         self.lg_facold = LG_FACOLD_MIN;
         self.last_rejected = false;
-        if !(t.is_finite() && super::all_finite(y)) {
-            self.status = Status::BadState;
-            return;
-        }
-        sys.rhs(t, y, &mut self.f);
-        self.stats.rhs_evals += 1;
-        self.stats.restarts += 1;
-        if !super::all_finite(&self.f) {
-            self.status = Status::BadRhs;
-            return;
-        }
-        self.status = Status::Ready;
-        if self.h.is_nan() {
-            self.h = self.initial_step(sys);
+        self.status = adaptive::restart(sys, t, y, &mut self.f, &mut self.stats);
+        if self.status == Status::Ready && self.h.is_nan() {
+            self.h = adaptive::initial_step(sys, (t, y, &self.f), self.tol, self.limits, ORDER, &mut self.stats);
         }
     }
 
     #[inline]
     fn step<S: OdeSystem<N> + ?Sized>(&mut self, sys: &S, t_limit: f64) -> Result<()> {
         if self.status != Status::Ready {
-            self.prepare(sys)?;
+            adaptive::refresh_rhs(sys, (self.t, &self.y), &mut self.f, &mut self.status, &mut self.stats)?;
         }
         let t = self.t;
         if t_limit <= t || t_limit.is_nan() {
@@ -326,14 +206,14 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
         let mut nonfinite = false;
         loop {
             if self.stats.steps + self.stats.rejected >= self.limits.max_steps {
-                return Err(self.too_many_steps());
+                return Err(adaptive::too_many_steps(&self.limits, &self.stats, t, &y));
             }
             let landing = t + LANDING_STRETCH * h >= t_limit;
             let t_new = if landing { t_limit } else { t + h };
             // The step actually taken; with it θ(t_new) = 1 exactly in the dense output.
             let hs = t_new - t;
             if !landing && (hs <= 0.0 || hs < h_floor) {
-                return Err(self.step_too_small(hs, nonfinite));
+                return Err(adaptive::step_too_small(&self.limits, hs, nonfinite, t, &y));
             }
 
             let mut yt = [0.0; N];

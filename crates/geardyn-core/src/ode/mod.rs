@@ -54,13 +54,16 @@
 
 #![allow(clippy::needless_range_loop)] // fixed-size arrays, several operands per index
 
+mod adaptive;
 pub mod dense;
+pub mod dop853;
 pub mod dopri5;
 pub mod events;
 mod fastmath;
 pub mod rk4;
 
 pub use dense::DenseSegment;
+pub use dop853::Dop853;
 pub use dopri5::Dopri5;
 pub use events::{brent_root, first_crossing, first_crossing_from, linear_crossing, time_tol};
 pub use rk4::Rk4;
@@ -128,11 +131,15 @@ impl Tolerances {
     }
 }
 
-impl Default for Tolerances {
+impl Tolerances {
     /// rtol = 1e-8, atol = 1e-10: tight enough for bifurcation diagrams of O(1)
     /// (nondimensional) states, where trajectories are followed over many periods.
+    pub const DEFAULT: Tolerances = Tolerances { rtol: 1e-8, atol: 1e-10 };
+}
+
+impl Default for Tolerances {
     fn default() -> Self {
-        Self { rtol: 1e-8, atol: 1e-10 }
+        Self::DEFAULT
     }
 }
 
@@ -179,6 +186,8 @@ impl Limits {
 }
 
 /// Work counters. Identities (checked in the tests):
+/// * DOP853: `rhs_evals = 11·(steps + rejected) + steps + restarts + initial_steps +
+///   3·dense_extensions` (f at the new point is evaluated only for an accepted step);
 /// * DOPRI5 (FSAL): `rhs_evals = 6·(steps + rejected) + restarts + initial_steps`;
 /// * RK4: `rhs_evals = 4·(steps + rejected) + restarts` (an RK4 attempt is rejected only when
 ///   its result is not finite, which is also an error).
@@ -196,6 +205,8 @@ pub struct Stats {
     /// Automatic initial step-size selections (DOPRI5; one extra RHS evaluation each). Happens
     /// only when no step-size proposal exists, i.e. normally once per stepper.
     pub initial_steps: u64,
+    /// Steps whose dense output needed extra stages (DOP853's `densify`: 3 evaluations each).
+    pub dense_extensions: u64,
 }
 
 /// A one-step integrator driven by the caller (see the module docs).
@@ -224,8 +235,17 @@ pub trait Stepper<const N: usize> {
     /// Start of the last accepted step (equals `t()` right after `reset`).
     fn t_prev(&self) -> f64;
 
-    /// The last step's interpolant (copyable, e.g. to keep it for later sampling).
+    /// The last step's interpolant (copyable, e.g. to keep it for later sampling). Its end
+    /// points are exact; its interior is of the method's order only after [`densify`](Self::densify).
     fn segment(&self) -> &DenseSegment<N>;
+
+    /// Complete the last step's dense output to the method's order, before any use of its
+    /// interior (`dense`, `dense_dot`, `truncate` inside the step). A no-op for methods whose
+    /// interpolant comes with the step (DOPRI5, RK4); DOP853 evaluates its three extra stages
+    /// here, once per step, so steps whose interior nobody looks at do not pay for them. `sys`
+    /// must be in the mode the step was taken in.
+    #[inline]
+    fn densify<S: OdeSystem<N> + ?Sized>(&mut self, _sys: &S) {}
 
     /// Dense output of all components at t in [t_prev, t]. `dense(t_prev)` is the state at the
     /// start of the step and `dense(t())` is `y()`, both bit-exactly.
