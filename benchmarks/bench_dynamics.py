@@ -328,9 +328,9 @@ def bench_scipy(system, omega) -> list[dict]:
                 periods,
                 nfev / periods,
                 wall_s,
-                f"timed on {SCIPY_WINDOWS} × {SCIPY_WINDOW} periods from periods {', '.join(map(str, starts))}, "
-                f"extrapolated: {per * GEARDYN_PERIODS:,.0f} s for {GEARDYN_PERIODS:,}; {events} contact events "
-                f"(geardyn {events_gd})",
+                f"timed on {SCIPY_WINDOWS} × {SCIPY_WINDOW} periods from periods "
+                f"{', '.join(map(str, starts))}, extrapolated: {per * GEARDYN_PERIODS:,.0f} s for "
+                f"{GEARDYN_PERIODS:,}; {events} contact events (geardyn {events_gd})",
                 ratio=per / base,
             )
         )
@@ -394,9 +394,8 @@ def bench_rk4(system) -> tuple[list[dict], dict]:
         spp *= 4
     spp = max(sweep)
     (err, wall, rhs), reached = sweep[spp], sweep[spp][0] <= target
-    verdict = (
-        f"reaches {LABEL[DEFAULT_METHOD]}'s" if reached else f"does NOT reach {target:.1e} within 2^{spp.bit_length() - 1}"
-    )
+    within = f"does NOT reach {target:.1e} within 2^{spp.bit_length() - 1}"
+    verdict = f"reaches {LABEL[DEFAULT_METHOD]}'s" if reached else within
     bl = row(
         "geardyn RK4 blind (paper)",
         RK4_OMEGA,
@@ -421,9 +420,8 @@ def bench_long(system) -> list[dict]:
     with the default method, and with DOPRI5 at rtol 1e-8."""
     rows = []
     for method, rtol in ((DEFAULT_METHOD, 1e-6), (DEFAULT_METHOD, 1e-8), ("dopri5", 1e-8)):
-        wall, ds = best_of(
-            lambda rtol=rtol, m=method: run_geardyn(system, 0.95, LONG_PERIODS, rtol=rtol, atol=ATOL, method=m)
-        )
+        long = dict(rtol=rtol, atol=ATOL, method=method)
+        wall, ds = best_of(lambda long=long: run_geardyn(system, 0.95, LONG_PERIODS, **long))
         result = (
             f"disengagement {ds.attrs['disengagement_ratio']:.5f}, "
             f"{ds.attrs['impacts_per_period']:.4f} impacts/period"
@@ -500,9 +498,7 @@ def main() -> dict:
         + ", ".join(f"{k}: {e:.1e}" for k, e in rk4["blind_sweep"].items())
     )
     by_run = {(r["run"], r["omega"]): r for r in rows}
-    scipy_ratio = {
-        (m, om): by_run[scipy_run(m), om]["ratio"] for m in SCIPY_METHODS for om in (0.95, 0.99)
-    }
+    scipy_ratio = {(m, om): by_run[scipy_run(m), om]["ratio"] for m in SCIPY_METHODS for om in (0.95, 0.99)}
     print(
         "scipy / geardyn: "
         + ", ".join(f"{m} {ratio:,.0f}× at Ω = {om:g}" for (m, om), ratio in scipy_ratio.items())

@@ -211,8 +211,9 @@ def test_an_unsettled_response_says_so(tmp_path):
 def test_disengagement_from_rest_flags_its_chaotic_transient(tmp_path):
     """From rest at Ω = 0.95 the first ~2000 periods are chaotic (68 % separated) before the P-1
     attractor (7.9 %): the batches of the record disagree, and the summary says so."""
-    r = geardyn("disengagement", "--omega", "0.95", "--json", "--out", tmp_path / "d", cwd=tmp_path,
-                timeout=120)
+    r = geardyn(
+        "disengagement", "--omega", "0.95", "--json", "--out", tmp_path / "d", cwd=tmp_path, timeout=120
+    )
     s = strict_json(r.stdout)
     assert s["motion"] == "P-1" and s["settled"] == "not settled"
     assert "disengagement ratio" in s["settled_note"] and "batch 1 of" in s["settled_note"]

@@ -290,7 +290,7 @@ def test_sampled_delta_is_the_state_minus_te_everywhere(paper):
     sampled state and the analytic transmission error (regression: the sample at each period
     start used the previous period's last interval, its TE table extrapolated to u = 0)."""
     ds = gd.simulate(paper, omega=0.97, transient=0, periods=4, samples_per_period=16)
-    (order, amp, phase), = paper.dimensionless()["te"]
+    ((order, amp, phase),) = paper.dimensionless()["te"]
     omega_h = 0.97 * paper.natural_frequency
     e = amp * paper.scale_length * np.cos(order * omega_h * ds.time.values + phase)
     expected = ds.x + ds.y1 - ds.y2 - e

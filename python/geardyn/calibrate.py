@@ -42,8 +42,8 @@ import numpy as np
 from pydantic import BaseModel, Field
 
 from geardyn.config import STRICT, quantity, schema
-from geardyn.options import DEFAULT_METHOD, METHODS
 from geardyn.io import to_json
+from geardyn.options import DEFAULT_METHOD, METHODS
 from geardyn.outdir import write_text
 from geardyn.system import GearBearingSystem
 

@@ -203,9 +203,7 @@ StiffnessOpt = Annotated[
     ),
 ]
 Omega = Annotated[float, typer.Option("--omega", help="dimensionless mesh frequency Ω = ω_h/ω_n")]
-Rtol = Annotated[
-    float, typer.Option("--rtol", help="relative tolerance (dimensionless states)")
-]
+Rtol = Annotated[float, typer.Option("--rtol", help="relative tolerance (dimensionless states)")]
 
 
 @app.command()
