@@ -1,10 +1,11 @@
-"""Convergence through hundreds of impacts: DOPRI5 with events against fixed-step RK4, blind and with events.
+"""Convergence through hundreds of impacts: DOP853 and DOPRI5 with events against fixed-step RK4, blind and
+with events.
 
 The paper preset (chen2026: DTVMS, μ = 0.1) at Ω = 0.8 from the static state: the response settles on a
 period-1 attractor with a contact loss and a drive-side impact in every mesh period (~400 contact events
 in 200 periods) and, per period, three stiffness breakpoints. The attractor contracts errors instead of
-amplifying them, so the global error measures the integrator, not chaos. Errors are taken against DOPRI5 at
-rtol 1e-13 (itself checked against rtol 1e-12): of δ and of the whole state at the end, and the largest
+amplifying them, so the global error measures the integrator, not chaos. Errors are taken against the default
+method (DOP853) at rtol 1e-13 (itself checked against rtol 1e-12): of δ and of the whole state at the end, and the largest
 error of δ over the whole run (16 samples per period). Prints the Markdown tables of docs/convergence.md and
 writes its figure. Run:
     python examples/convergence_study.py [output.png]      (default docs/figures/convergence.png)
@@ -18,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 import geardyn as gd
+from geardyn.options import DEFAULT_METHOD
 from geardyn.plots import figure, legend_below, save
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,6 +28,8 @@ RTOLS = [10.0**-k for k in range(4, 13)]  # atol = rtol / 100 (the state is O(1)
 STEPS = [2**k for k in range(5, 15)]  # RK4 steps per mesh period, 32 … 16384
 REF_RTOL, REF_CHECK = 1e-13, 1e-12  # the reference, and the sweep's tightest run that checks it
 DELTA_ROW = np.array([1.0, -1.0, 1.0, 0.0, 0.0, 0.0])  # δ + e = y1 − y2 + x
+#: The adaptive methods: name, and the order of their solution (the expected slope against work).
+ADAPTIVE = {"dop853": ("DOP853 + events", 8), "dopri5": ("DOPRI5 + events", 5)}
 EVENT_COUNTS = ("contact_loss_count", "drive_impact_count", "back_impact_count", "back_release_count")
 
 
@@ -62,28 +66,30 @@ def order(x, err, floor: float) -> float:
 
 def study(system) -> dict:
     scale = system.scale_length
-    ref = run(system, rtol=REF_RTOL, atol=REF_RTOL / 100)
-    res = {"dopri5": {}, "rk4-events": {}, "rk4": {}}
-    for rtol in RTOLS:
-        res["dopri5"][rtol] = errors(run(system, rtol=rtol, atol=rtol / 100), ref, scale)
+    ref = run(system, method=DEFAULT_METHOD, rtol=REF_RTOL, atol=REF_RTOL / 100)
+    res = {m: {} for m in (*ADAPTIVE, "rk4-events", "rk4")}
+    for method in ADAPTIVE:
+        for rtol in RTOLS:
+            res[method][rtol] = errors(run(system, method=method, rtol=rtol, atol=rtol / 100), ref, scale)
     # Fits stop where the reference's own uncertainty (rtol 1e-12 against 1e-13) is within 10×.
-    check = res["reference"] = res["dopri5"][REF_CHECK]
+    check = res["reference"] = res[DEFAULT_METHOD][REF_CHECK]
     floor = res["floor"] = {k: 10 * check[k] for k in ("end_delta", "end_state", "max_delta")}
     for method in ("rk4-events", "rk4"):
         for n in STEPS:
             res[method][n] = errors(run(system, method=method, steps_per_period=n), ref, scale)
-    if min(e["events"] for m in ("dopri5", "rk4-events") for e in res[m].values()) < 200:
+    if min(e["events"] for m in (*ADAPTIVE, "rk4-events") for e in res[m].values()) < 200:
         raise RuntimeError("fewer than 200 contact events in the span: not the regime this study needs")
 
     def fit(method, x, key):
         return order(x, [e[key] for e in res[method].values()], floor[key])
 
     h = [1.0 / n for n in STEPS]
-    res["orders"] = {
-        ("DOPRI5 + events", "error vs rtol"): {k: fit("dopri5", RTOLS, k) for k in floor},
-        ("DOPRI5 + events", "error vs RHS evaluations (−p)"): {
-            k: fit("dopri5", [e["rhs_per_period"] for e in res["dopri5"].values()], k) for k in floor
-        },
+    res["orders"] = {}
+    for method, (name, _) in ADAPTIVE.items():
+        work = [e["rhs_per_period"] for e in res[method].values()]
+        res["orders"][name, "error vs rtol"] = {k: fit(method, RTOLS, k) for k in floor}
+        res["orders"][name, "error vs RHS evaluations (−p)"] = {k: fit(method, work, k) for k in floor}
+    res["orders"] |= {
         ("RK4 + events", "error vs h"): {k: fit("rk4-events", h, k) for k in floor},
         ("RK4 blind", "error vs h"): {k: fit("rk4", h, k) for k in floor},
     }
@@ -92,7 +98,8 @@ def study(system) -> dict:
 
 def print_tables(res) -> None:
     print(
-        f"Ω = {OMEGA}, {PERIODS} mesh periods from the static state; reference DOPRI5 rtol {REF_RTOL:g}. "
+        f"Ω = {OMEGA}, {PERIODS} mesh periods from the static state; reference {ADAPTIVE[DEFAULT_METHOD][0]} "
+        f"rtol {REF_RTOL:g}. "
         "Errors over b (lengths) and b ω_n (velocities).\n"
     )
     print(
@@ -100,7 +107,7 @@ def print_tables(res) -> None:
         f"| max error δ over {PERIODS} periods |"
     )
     print("|---|---|---|---|---|---|---|")
-    rows = [("DOPRI5 + events", f"rtol {k:.0e}", e) for k, e in res["dopri5"].items()]
+    rows = [(name, f"rtol {k:.0e}", e) for m, (name, _) in ADAPTIVE.items() for k, e in res[m].items()]
     rows += [
         (name, f"{n} steps/period", e)
         for m, name in (("rk4-events", "RK4 + events"), ("rk4", "RK4 blind"))
@@ -114,14 +121,12 @@ def print_tables(res) -> None:
         )
     print("\n| method | fit | order from δ(t_end) | from state(t_end) | from max δ error | expected |")
     print("|---|---|---|---|---|---|")
-    expected = {
-        "error vs rtol": "1 (tolerance proportionality)",
-        "error vs RHS evaluations (−p)": "−5",
-        "RK4 + events": "4",
-        "RK4 blind": "1",
-    }
+    expected = {"RK4 + events": "4", "RK4 blind": "1"}
+    for name, p in ADAPTIVE.values():
+        expected[name, "error vs rtol"] = "1 (tolerance proportionality)"
+        expected[name, "error vs RHS evaluations (−p)"] = f"−{p}"
     for (method, what), o in res["orders"].items():
-        exp = expected.get(what) if method.startswith("DOPRI5") else expected[method]
+        exp = expected.get((method, what)) or expected[method]
         print(
             f"| {method} | {what} | {o['end_delta']:.2f} | {o['end_state']:.2f} | {o['max_delta']:.2f} "
             f"| {exp} |"
@@ -135,6 +140,7 @@ def print_tables(res) -> None:
 def plot(res, path: Path) -> Path:
     fig, (ax_work, ax_h) = figure(9.6, 4.6, ncols=2)
     styles = {
+        "dop853": ("DOP853 + events (default)", "C1", "D", "rtol 1e-4 … 1e-12"),
         "dopri5": ("DOPRI5 + events", "C0", "o", "rtol 1e-4 … 1e-12"),
         "rk4-events": ("RK4 + events", "C2", "s", "32 … 16384 steps/period"),
         "rk4": ("RK4 blind (the paper's)", "C3", "^", "32 … 16384 steps/period"),
@@ -155,7 +161,7 @@ def plot(res, path: Path) -> Path:
         lw=1,
         label=f"reference check (rtol {REF_CHECK:g} vs {REF_RTOL:g})",
     )
-    events = res["dopri5"][RTOLS[-1]]["events"]
+    events = res[DEFAULT_METHOD][RTOLS[-1]]["events"]
     ax_work.set(
         xlabel="work: RHS evaluations per mesh period",
         ylabel=r"$|\delta(t_{end}) - \delta_{ref}|$ / b",

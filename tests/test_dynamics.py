@@ -306,8 +306,12 @@ def test_the_options_contract_is_typed_with_one_default_each(paper):
         _core.Run(periodz=50)
     with pytest.raises(TypeError):
         paper.core.simulate(0.9, paper.static_state().tolist(), {"periods": 5})
-    with pytest.raises(gd.GeardynError, match="method"):
+    with pytest.raises(gd.GeardynError, match=r"method.*dop853.*dopri5.*rk4-events.*rk4.*rk5"):
         _core.Solver(method="rk5")
+    from geardyn.options import DEFAULT_METHOD, METHODS
+
+    assert DEFAULT_METHOD == _core.Solver().method == "dop853" and DEFAULT_METHOD in METHODS
+    assert gd.simulate(paper, omega=0.9, transient=0, periods=2).attrs["method"] == DEFAULT_METHOD
     ds = gd.simulate(paper, omega=0.9, transient=0, periods=2, method="rk4")
     assert ds.attrs["steps_per_period"] == _core.Solver().steps_per_period == 256
     solver = _core.Solver(rtol=1e-9)
@@ -319,3 +323,24 @@ def test_the_options_contract_is_typed_with_one_default_each(paper):
     assert sweep.classify.period_tol == pytest.approx(1e-6)  # Classify.for_rtol(rtol)
     assert pickle.loads(pickle.dumps(sweep)).as_dict()["run"].as_dict()["periods"] == 8
     assert gd._core.EVENT_KINDS == ["contact_loss", "drive_impact", "back_impact", "back_release"]
+
+
+@pytest.mark.parametrize("omega", [0.8, 0.95])
+def test_the_adaptive_methods_agree_to_their_tolerance(paper, omega):
+    """DOP853 (the default) and DOPRI5 are independent methods: on the preset, through every
+    contact event of 20 periods from the static state, each at rtol 1e-11 matches the other at
+    rtol 1e-12 to 1e-8 of max |δ| (errors grow ~1e3× in 20 periods at Ω = 0.95), and at rtol 1e-8
+    DOP853 is as accurate as DOPRI5 (within 3×) with at most 60 % of its RHS evaluations."""
+    run = dict(omega=omega, transient=0, periods=20, samples_per_period=32, record_events=False)
+
+    def delta(method, rtol):
+        ds = gd.simulate(paper, method=method, rtol=rtol, atol=rtol * 1e-2, **run)
+        return ds.delta.values, ds.attrs["solver_rhs_evals"]
+
+    ref853, ref5 = delta("dop853", 1e-12)[0], delta("dopri5", 1e-12)[0]
+    scale = np.max(np.abs(ref853))
+    assert np.max(np.abs(delta("dop853", 1e-11)[0] - ref5)) < 1e-8 * scale
+    assert np.max(np.abs(delta("dopri5", 1e-11)[0] - ref853)) < 1e-8 * scale
+    (d8, n8), (d5, n5) = delta("dop853", 1e-8), delta("dopri5", 1e-8)
+    e8, e5 = np.max(np.abs(d8 - ref5)), np.max(np.abs(d5 - ref5))
+    assert e8 < 3 * e5 and n8 < 0.6 * n5, (e8 / scale, e5 / scale, n8, n5)

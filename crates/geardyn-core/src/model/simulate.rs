@@ -12,7 +12,10 @@
 use super::{Contact, Form, GearModel, Mode, Power};
 use crate::control::{push_row, reserve_rows, CancelToken, POLL_STEPS};
 use crate::error::{Error, Failure, Result};
-use crate::ode::{brent_root, first_crossing_from, time_tol, Dop853, Dopri5, Limits, OdeSystem, Rk4, Stats, Stepper, Tolerances};
+use crate::ode::{
+    brent_root, first_crossing_from, time_tol, Dop853, Dopri5, Limits, OdeSystem, Rk4, Stats, Stepper,
+    Tolerances,
+};
 
 /// Contact events, as logged.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -67,7 +70,8 @@ pub enum Method {
 impl Method {
     /// DOP853 at the default tolerances: at rtol 1e-8 it is as accurate as DOPRI5 on the gear
     /// models with 0.4–0.5× its right-hand-side evaluations (docs/performance.md).
-    pub const DEFAULT: Method = Method::Dop853 { rtol: Tolerances::DEFAULT.rtol, atol: Tolerances::DEFAULT.atol };
+    pub const DEFAULT: Method =
+        Method::Dop853 { rtol: Tolerances::DEFAULT.rtol, atol: Tolerances::DEFAULT.atol };
 }
 
 /// What to integrate and record.

@@ -3,7 +3,7 @@
 
 #![allow(clippy::needless_range_loop)] // fixed-size arrays, several operands per index
 
-use super::{integration_error, all_finite, Limits, OdeSystem, Stats, Status, Tolerances};
+use super::{all_finite, integration_error, Limits, OdeSystem, Stats, Status, Tolerances};
 use crate::error::{Error, Failure, Result};
 
 /// A proposed step reaching within 1 % of `t_limit` is stretched to land on it (as Hairer's

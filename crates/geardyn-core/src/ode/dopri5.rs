@@ -10,8 +10,9 @@
 #![allow(clippy::needless_range_loop)] // fixed-size arrays, several operands per index
 
 use super::{
-    adaptive::{self, LANDING_STRETCH}, bad_limit, check_dim, cut_step, fastmath, pairwise_sum, DenseSegment, Limits, OdeSystem,
-    Stats, Status, Stepper, Tolerances,
+    adaptive::{self, LANDING_STRETCH},
+    bad_limit, check_dim, cut_step, fastmath, pairwise_sum, DenseSegment, Limits, OdeSystem, Stats, Status,
+    Stepper, Tolerances,
 };
 use crate::error::{Error, Result};
 
@@ -185,7 +186,8 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
         self.last_rejected = false;
         self.status = adaptive::restart(sys, t, y, &mut self.f, &mut self.stats);
         if self.status == Status::Ready && self.h.is_nan() {
-            self.h = adaptive::initial_step(sys, (t, y, &self.f), self.tol, self.limits, ORDER, &mut self.stats);
+            self.h =
+                adaptive::initial_step(sys, (t, y, &self.f), self.tol, self.limits, ORDER, &mut self.stats);
         }
     }
 
@@ -343,7 +345,9 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ode::test_systems::{oscillator_exact, Counting, Decay, Oscillator};
+    use crate::ode::test_systems::{
+        assert_proportional, max_abs_diff, oscillator_exact, tolerance_errors, Counting, Decay, Oscillator,
+    };
     use crate::ode::FnSystem;
     use std::cell::Cell;
 
@@ -351,23 +355,10 @@ mod tests {
         Dopri5::new(Tolerances::new(rtol, atol).unwrap(), Limits::default()).unwrap()
     }
 
-    /// Integrate to t_end with t_limit = t_end.
-    fn run<const N: usize, S: OdeSystem<N>>(st: &mut Dopri5<N>, sys: &S, y0: [f64; N], t_end: f64) {
-        st.reset(sys, 0.0, &y0);
-        while st.t() < t_end {
-            st.step(sys, t_end).unwrap();
-        }
-        assert_eq!(st.t(), t_end);
-    }
-
     /// DOPRI5 with a fixed step h (error control disabled: atol huge, h_max = h).
     fn fixed<const N: usize>(h: f64) -> Dopri5<N> {
         let limits = Limits { h_max: h, ..Limits::default() };
         Dopri5::new(Tolerances::new(1e-1, 1e6).unwrap(), limits).unwrap().with_initial_step(h).unwrap()
-    }
-
-    fn max_abs_diff<const N: usize>(a: &[f64; N], b: &[f64; N]) -> f64 {
-        a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
     }
 
     #[test]
@@ -409,25 +400,9 @@ mod tests {
     /// solutions are O(1), so rtol is the error scale) and fall by ≥ 10× per two decades.
     #[test]
     fn global_error_proportional_to_tolerance() {
-        for which in 0..2 {
-            let mut prev = f64::INFINITY;
-            for k in [4, 6, 8, 10] {
-                let tol = 10f64.powi(-k);
-                let err = if which == 0 {
-                    let mut st = dopri::<1>(tol, tol);
-                    run(&mut st, &Decay, [1.0], 10.0);
-                    (st.y()[0] - (-10f64).exp()).abs()
-                } else {
-                    let mut st = dopri::<2>(tol, tol);
-                    run(&mut st, &Oscillator, [1.0, 0.0], 10.0);
-                    max_abs_diff(st.y(), &oscillator_exact(10.0))
-                };
-                eprintln!("problem {which} tol {tol:e}: err {err:e}");
-                assert!(err <= 100.0 * tol, "problem {which}, tol {tol:e}: error {err:e}");
-                assert!(err < prev / 10.0, "problem {which}, tol {tol:e}: {err:e} vs {prev:e}");
-                prev = err;
-            }
-        }
+        let ks = [4, 6, 8, 10];
+        let errors = tolerance_errors(|tol| dopri::<1>(tol, tol), |tol| dopri::<2>(tol, tol), &ks);
+        assert_proportional(&errors, &ks, 10.0);
     }
 
     /// Fixed steps h = 1/8 … 1/64 on the oscillator to t = 2: halving h divides the global

@@ -378,7 +378,7 @@ pub(crate) fn check_dim<const N: usize>() -> Result<()> {
 #[cfg(test)]
 pub(crate) mod test_systems {
     //! Reference problems with exact solutions, shared by the tests of the submodules.
-    use super::OdeSystem;
+    use super::{OdeSystem, Stepper};
     use std::cell::Cell;
 
     /// y' = −y, y(t) = y0·e^(−t).
@@ -399,6 +399,62 @@ pub(crate) mod test_systems {
     }
     pub fn oscillator_exact(t: f64) -> [f64; 2] {
         [t.cos(), -t.sin()]
+    }
+
+    /// Largest componentwise difference.
+    pub fn max_abs_diff<const N: usize>(a: &[f64; N], b: &[f64; N]) -> f64 {
+        a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    }
+
+    /// Integrate from (0, y0) to t_end with t_limit = t_end, landing on it.
+    pub fn run_to<const N: usize, S: OdeSystem<N>, St: Stepper<N>>(
+        st: &mut St,
+        sys: &S,
+        y0: [f64; N],
+        t_end: f64,
+    ) {
+        st.reset(sys, 0.0, &y0);
+        while st.t() < t_end {
+            st.step(sys, t_end).unwrap();
+        }
+        assert_eq!(st.t(), t_end);
+    }
+
+    /// Global errors at t = 10 of an adaptive method at rtol = atol = 10^−k for each k, on the
+    /// decay (first) and on the oscillator (second), against their exact solutions.
+    pub fn tolerance_errors<S1: Stepper<1>, S2: Stepper<2>>(
+        decay: impl Fn(f64) -> S1,
+        oscillator: impl Fn(f64) -> S2,
+        ks: &[i32],
+    ) -> [Vec<f64>; 2] {
+        let tols = ks.iter().map(|&k| 10f64.powi(-k));
+        let on_decay = tols.clone().map(|tol| {
+            let mut st = decay(tol);
+            run_to(&mut st, &Decay, [1.0], 10.0);
+            (st.y()[0] - (-10f64).exp()).abs()
+        });
+        let on_oscillator = tols.map(|tol| {
+            let mut st = oscillator(tol);
+            run_to(&mut st, &Oscillator, [1.0, 0.0], 10.0);
+            max_abs_diff(st.y(), &oscillator_exact(10.0))
+        });
+        [on_decay.collect(), on_oscillator.collect()]
+    }
+
+    /// Tolerance proportionality of `tolerance_errors(.., ks)`: every error below 100·tol (the
+    /// solutions are O(1), so tol is the error scale) and falling by ≥ `min_fall` from one k to
+    /// the next.
+    pub fn assert_proportional(errors: &[Vec<f64>; 2], ks: &[i32], min_fall: f64) {
+        for (which, errs) in errors.iter().enumerate() {
+            for (i, (&k, &err)) in ks.iter().zip(errs).enumerate() {
+                let tol = 10f64.powi(-k);
+                eprintln!("problem {which} tol {tol:e}: err {err:e}");
+                assert!(err <= 100.0 * tol, "problem {which}, tol {tol:e}: error {err:e}");
+                if i > 0 {
+                    assert!(err < errs[i - 1] / min_fall, "problem {which}, tol {tol:e}: {errs:?}");
+                }
+            }
+        }
     }
 
     /// Wraps a system and counts its RHS calls (to check `Stats::rhs_evals` against reality).

@@ -238,13 +238,9 @@ impl<const N: usize> Stepper<N> for Rk4<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ode::test_systems::{oscillator_exact, Counting, Decay, Oscillator};
+    use crate::ode::test_systems::{max_abs_diff, oscillator_exact, Counting, Decay, Oscillator};
     use crate::ode::FnSystem;
     use std::cell::Cell;
-
-    fn max_abs_diff<const N: usize>(a: &[f64; N], b: &[f64; N]) -> f64 {
-        a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
-    }
 
     /// Global error at t = 2 for h and h/2 (h = 0.1 … 0.0125, non-dyadic so that landing on
     /// t = 2 exercises the margin): the ratio is 2⁴ = 16 within 20 %, for y' = −y and the
