@@ -464,6 +464,7 @@ pub fn output_dict<'py>(py: Python<'py>, out: Output, wall: f64) -> PyResult<Bou
     stats.set_item("rejected", s.rejected)?;
     stats.set_item("rhs_evals", s.rhs_evals)?;
     stats.set_item("restarts", s.restarts)?;
+    stats.set_item("dense_extensions", s.dense_extensions)?;
     stats.set_item("wall_time_s", wall)?;
     d.set_item("stats", stats)?;
     d.set_item("final_state", out.final_state)?;
