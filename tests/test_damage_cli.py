@@ -143,3 +143,29 @@ def test_a_response_of_a_cracked_pair_records_enough_revolutions_to_be_judged(tm
         geardyn(*args, "--periods", "40", "--out", tmp_path / "b", cwd=tmp_path, timeout=300).stdout
     )
     assert s["periods"] == 40 and s["settled"] == "unknown"  # as asked: too few revolutions to judge
+
+
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [
+        (
+            'kind = "crack"\ngear = "pinion"\ntooth = 0\ndepht = 1.5e-3\n',
+            "[system] damage[0]: Crack.depth: missing (m, 0 m ≤ depth); Crack.depht: unknown key "
+            "(did you mean 'depth'?); valid keys: gear, tooth, kind, depth, angle_deg",
+        ),
+        (
+            'kind = "crack"\ngear = "pinion"\ntooth = 0\ndepth = -1e-3\n',
+            "[system] damage[0]: Crack.depth = -0.001 m: must be greater than or equal to 0",
+        ),
+    ],
+)
+def test_a_bad_damage_table_is_refused_by_its_place_and_key(table, message, tmp_path):
+    """A [[system.damage]] table with a misspelt or out-of-range key: one line naming the table's
+    place and the key, its unit and range (not the table's whole contents), exit 2."""
+    from geardyn.config import preset_path
+
+    config = tmp_path / "bad.toml"
+    config.write_text(preset_path("chen2026").read_text() + "\n[[system.damage]]\n" + table)
+    r = geardyn("response", "--config", config, "--omega", "0.9", "--out", tmp_path / "o", cwd=tmp_path)
+    assert_clean_refusal(r)
+    assert message in r.stderr and "{" not in r.stderr, r.stderr

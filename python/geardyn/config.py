@@ -341,7 +341,7 @@ def dotted_keys() -> set[str]:
 
 
 # -- unknown tables and keys ------------------------------------------------------------------
-def _hint(word: str, candidates: list[str], fmt: str = "{!r}") -> str:
+def did_you_mean(word: str, candidates: list[str], fmt: str = "{!r}") -> str:
     """' (did you mean X?)' for the closest candidate, or where else the word is a key."""
     close = difflib.get_close_matches(word, candidates, n=1, cutoff=0.6)
     if close:
@@ -356,7 +356,7 @@ def _unknown_key(table: Table, key: str, label: str) -> str:
     if key in table.moved:
         t, k = table.moved[key]
         return f"{label}: set it as [{t}] {k} (one value for `geardyn tvms` and the dynamics)"
-    return f"{label}: unknown key{_hint(key, table.valid)}; valid keys: {', '.join(table.valid)}"
+    return f"{label}: unknown key{did_you_mean(key, table.valid)}; valid keys: {', '.join(table.valid)}"
 
 
 def _numeric(info: FieldInfo) -> str | None:
@@ -398,7 +398,7 @@ def key_problems(config: dict) -> list[str]:
     tops, out = top_tables(), []
     for name, value in config.items():
         if name not in tops:
-            out.append(f"[{name}]: unknown table{_hint(name, tops, '[{}]')}; tables: {', '.join(tops)}")
+            out.append(f"[{name}]: unknown table{did_you_mean(name, tops, '[{}]')}; tables: {', '.join(tops)}")
         elif not isinstance(value, dict):
             out.append(f"[{name}]: must be a table, got {_show(value)}")
         else:
@@ -410,7 +410,7 @@ def set_key_problem(parts: list[str]) -> str | None:
     """Why a dotted --set key does not name a value of the schema (None: it does)."""
     tables, tops = schema(), top_tables()
     if parts[0] not in tops:
-        return f"[{parts[0]}]: unknown table{_hint(parts[0], tops, '[{}]')}; tables: {', '.join(tops)}"
+        return f"[{parts[0]}]: unknown table{did_you_mean(parts[0], tops, '[{}]')}; tables: {', '.join(tops)}"
     table = tables[parts[0]]
     for j, part in enumerate(parts[1:], start=1):
         last = j == len(parts) - 1
@@ -563,6 +563,11 @@ def describe(err: dict, root: str, config: dict) -> str:
             return f"{place.label} {_reason(err, None)}"
         return f"{place.label}: {_reason(err, None)}, got {_show(err.get('input'))}"
     value = place.value if place.value is not PydanticUndefined else err.get("input")
+    if isinstance(value, dict) and err["type"] == "value_error":
+        # a table (e.g. one [[system.damage]]) whose model explained its own fields: the table's
+        # place, not its whole contents; a union's tag in the location (crack) is not a key
+        label = place.label.removesuffix(f".{value.get('kind')}") if "kind" in value else place.label
+        return f"{label}: {_reason(err, None)}"
     return f"{place.label} = {_show(value)}: {_reason(err, place.spec)}"
 
 

@@ -34,7 +34,7 @@ import numpy as np
 import numpy.polynomial.chebyshev as cheb
 from pydantic import BaseModel, Field, StrictInt, TypeAdapter, ValidationError, model_validator
 
-from geardyn.config import STRICT, Key, quantity, range_text
+from geardyn.config import STRICT, Key, did_you_mean, quantity, range_text
 from geardyn.geometry import GearPair, ToothGeometry
 from geardyn.stiffness.mesh import (
     GEARS,
@@ -78,14 +78,20 @@ def _explained(model: type[BaseModel], exc: ValidationError) -> str:
         else:
             reason = "; ".join(msgs)
         if info is None:
+            if errs[0]["type"] == "extra_forbidden":
+                valid = list(model.model_fields)
+                reason = f"unknown key{did_you_mean(name, valid)}; valid keys: {', '.join(valid)}"
             lines.append(f"{model.__name__}{f'.{name}' if isinstance(name, str) else ''}: {reason}")
             continue
         key = Key(name, info, (name,))
         allowed = range_text(key)
         unit = "" if key.unit in ("", "1") else key.unit if key.unit == "°" else f" {key.unit}"
-        shown = "missing" if errs[0]["type"] == "missing" else f"= {errs[0].get('input')!r}{unit}"
+        if errs[0]["type"] == "missing":
+            given = ", ".join(x for x in (key.unit if key.unit not in ("", "1") else "", allowed) if x)
+            lines.append(f"{model.__name__}.{name}: missing" + (f" ({given})" if given else ""))
+            continue
         lines.append(
-            f"{model.__name__}.{name} {shown}: {reason[0].lower()}{reason[1:]}"
+            f"{model.__name__}.{name} = {errs[0].get('input')!r}{unit}: {reason[0].lower()}{reason[1:]}"
             + (f" (allowed: {allowed})" if allowed else "")
         )
     return "; ".join(lines)
