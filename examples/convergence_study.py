@@ -4,10 +4,10 @@ with events.
 The paper preset (chen2026: DTVMS, μ = 0.1) at Ω = 0.8 from the static state: the response settles on a
 period-1 attractor with a contact loss and a drive-side impact in every mesh period (~400 contact events
 in 200 periods) and, per period, three stiffness breakpoints. The attractor contracts errors instead of
-amplifying them, so the global error measures the integrator, not chaos. Errors are taken against the default
-method (DOP853) at rtol 1e-13 (itself checked against rtol 1e-12): of δ and of the whole state at the end, and the largest
-error of δ over the whole run (16 samples per period). Prints the Markdown tables of docs/convergence.md and
-writes its figure. Run:
+amplifying them, so the global error measures the integrator, not chaos. Errors are taken against the
+default method (DOP853) at rtol 1e-13 (itself checked against rtol 1e-12): of δ and of the whole state at
+the end, and the largest error of δ over the whole run (16 samples per period). Prints the Markdown tables
+of docs/convergence.md and writes its figure. Run:
     python examples/convergence_study.py [output.png]      (default docs/figures/convergence.png)
 """
 

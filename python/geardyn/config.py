@@ -398,7 +398,8 @@ def key_problems(config: dict) -> list[str]:
     tops, out = top_tables(), []
     for name, value in config.items():
         if name not in tops:
-            out.append(f"[{name}]: unknown table{did_you_mean(name, tops, '[{}]')}; tables: {', '.join(tops)}")
+            hint = did_you_mean(name, tops, "[{}]")
+            out.append(f"[{name}]: unknown table{hint}; tables: {', '.join(tops)}")
         elif not isinstance(value, dict):
             out.append(f"[{name}]: must be a table, got {_show(value)}")
         else:
