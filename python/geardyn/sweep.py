@@ -30,7 +30,7 @@ import re
 import time
 import warnings
 import zipfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -254,7 +254,7 @@ def bifurcation(
                 # contiguous runs of chains: one core call each
                 for c0, c1 in _runs(group):
                     raw = _core.sweep_points(m_d, w_d, y0.tolist(), core_options.with_(chains=(c0, c1)))
-                    _split_chains(raw, c0, c1, chain_length, n, done[d])
+                    _split_chains(raw, range(c0, c1), chain_length, n, done[d])
                 if checkpoint is not None:
                     _save_checkpoint(Path(checkpoint), key, done, partial)
                 if progress is not None:
@@ -359,30 +359,33 @@ def _run_speculative(
     models, omegas, y0, options, directions, n, n_segments, done, checkpoint, key, progress, total, dataset
 ) -> None:
     """Each direction one continuation chain, computed in parallel: every segment starts
-    speculatively (from the coarse continuation's state before it, `_coarse_starts`), then each
-    seam is verified by continuing from the previous segment's final state to the segment's
-    first value; a segment whose speculative start lands on another attractor than the true
-    continuation is recomputed from the true state (serial only where attractors really change).
-    Only verified segments are checkpointed. `options`: (the sweep's, the coarse chain's)."""
+    speculatively (from the coarse continuation's state before it), and each seam is checked by
+    continuing from the previous segment's final state to the segment's first value, all in one
+    core call (`_core.speculative_points`: a segment starts as soon as the coarse chain reaches
+    it, a seam as soon as the segment before it ends, so no core waits for a phase to end); a
+    segment whose speculative start lands on another attractor than the true continuation is
+    recomputed from the true state (serial only where attractors really change). Only verified
+    segments are checkpointed. `options`: (the sweep's, the coarse chain's)."""
     options, coarse = options
     seg = options.chain_length
     tol = options.classify.period_tol
     lists = _ordered(models, omegas, directions, n)
     todo = {d: [k for k in range(n_segments) if k not in done[d]] for d in directions}
-    if any(todo.values()):  # (a completed checkpoint is only read)
-        starts = _coarse_starts(lists, y0, coarse, directions, seg, n_segments)
     spec: dict[str, dict[int, dict]] = {d: {} for d in directions}
-    for d in directions:  # phase 1: every segment not yet verified, in parallel (one call per run)
-        for c0, c1 in _runs(todo[d]):
-            a, b = c0 * seg, min(c1 * seg, n)
-            raw = _core.sweep_points(
-                lists[d][0][a:b],
-                lists[d][1][a:b],
-                y0.tolist(),
-                options.with_(chain_length=seg),
-                initial_states=[starts[d][k] for k in range(c0, c1)],
-            )
-            _split_chains(raw, c0, c1, seg, n, spec[d])
+    checks: dict[tuple[str, int], dict] = {}
+    lines = [d for d in directions if todo[d]]  # (a completed checkpoint is only read)
+    if lines:  # phases 1 and 2 in one core call: every segment not yet verified, and its seam
+        got = _core.speculative_points(
+            [lists[d][0] for d in lines],
+            [lists[d][1] for d in lines],
+            y0.tolist(),
+            options,
+            coarse,
+            [[_end(done[d][k], y0) if k in done[d] else None for k in range(n_segments)] for d in lines],
+        )
+        for d, (values, seams) in zip(lines, got, strict=True):
+            _split_chains(values, todo[d], seg, n, spec[d])
+            checks.update({(d, k): _value(seams, j) for j, k in enumerate(k for k in todo[d] if k > 0)})
 
     def final(d: str, k: int) -> list:
         return _end(done[d][k], y0)
@@ -397,11 +400,8 @@ def _run_speculative(
             w.append(lists[d][1][k * seg])
             starts.append(start_of(d, k))
         raw = _core.sweep_points(m, w, y0.tolist(), options.with_(chain_length=1), initial_states=starts)
-        return {s: {k_: raw[k_][j] for k_ in CHAIN_KEYS} for j, s in enumerate(seams)}
+        return {s: _value(raw, j) for j, s in enumerate(seams)}
 
-    # phase 2: the seams, optimistically all at once from the speculative predecessors' ends
-    optimistic = [(d, k) for d in directions for k in range(1, n_segments) if k not in done[d]]
-    checks = seam_runs(optimistic, lambda d, k: _end(done[d].get(k - 1) or spec[d][k - 1], y0))
     for k in range(n_segments):
         redo = []
         for d in directions:
@@ -432,20 +432,6 @@ def _run_speculative(
 COARSE_PERIODS = 25
 
 
-def _coarse_starts(lists: dict, y0: np.ndarray, coarse, directions, seg: int, n_segments: int) -> dict:
-    """direction → the start of each segment: y0 for the first, else the coarse continuation's
-    state after the value before the segment (one chain per direction, in parallel)."""
-    models = [m for d in directions for m in lists[d][0]]
-    omegas = [w for d in directions for w in lists[d][1]]
-    ends = _core.sweep_points(models, omegas, y0.tolist(), coarse)["final_state"]
-    n = len(lists[directions[0]][1])
-    out = {}
-    for j, d in enumerate(directions):
-        own = ends[j * n : (j + 1) * n]
-        out[d] = [y0.tolist()] + [_usable(own[k * seg - 1], y0) for k in range(1, n_segments)]
-    return out
-
-
 def _ordered(models: list, omegas: np.ndarray, directions, n: int) -> dict:
     """direction → (its models, its Ω values) in sweep order (down: decreasing)."""
     orders = {d: (np.arange(n) if d == "up" else np.arange(n)[::-1]) for d in directions}
@@ -465,7 +451,7 @@ def _segment_from(lists: dict, y0: np.ndarray, options, k: int, seg: int, n: int
     )
     for j, d in enumerate(starts):
         part = {key_: v[j * (b - a) : (j + 1) * (b - a)] for key_, v in raw.items() if key_ in CHAIN_KEYS}
-        _split_chains(part, k, k + 1, seg, n, into[d])
+        _split_chains(part, [k], seg, n, into[d])
 
 
 def _usable(state, y0: np.ndarray) -> list:
@@ -489,10 +475,11 @@ def _runs(chains: list[int]) -> list[tuple[int, int]]:
     return runs
 
 
-def _split_chains(raw: dict, c0: int, c1: int, length: int, n: int, into: dict) -> None:
-    """Cut a core result covering chains [c0, c1) into per-chain dicts of arrays."""
+def _split_chains(raw: dict, chains: Iterable[int], length: int, n: int, into: dict) -> None:
+    """Cut a core result covering `chains` (their values one chain after the other) into
+    per-chain dicts of arrays."""
     offset = 0
-    for c in range(c0, c1):
+    for c in chains:
         size = min((c + 1) * length, n) - c * length
         sl = slice(offset, offset + size)
         into[c] = {k: raw[k][sl] for k in CHAIN_KEYS if k not in TEXT_KEYS}

@@ -133,6 +133,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<options::Sweep>()?;
     m.add_function(wrap_pyfunction!(options::_from_kwargs, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::sweep_points, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::speculative_points, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::assess, m)?)?;
     m.add_function(wrap_pyfunction!(cancel_running, m)?)?;
     m.add_function(wrap_pyfunction!(available_memory, m)?)?;

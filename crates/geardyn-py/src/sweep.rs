@@ -2,11 +2,13 @@
 
 use crate::call::interruptible;
 use crate::model::{dispatch, state_of, PyModel};
-use crate::options::{Classify, Sweep};
+use crate::options::{Classify, Form, Sweep};
 use crate::to_py;
 use geardyn_core::analysis::classify::classify as classify_points;
 use geardyn_core::analysis::settle::settledness;
-use geardyn_core::analysis::sweep::{sweep, Starts, SweepOptions, SweepValue, SECTION_LEAD};
+use geardyn_core::analysis::sweep::{
+    speculative, sweep, Line, Speculated, Starts, SweepOptions, SweepValue, SECTION_LEAD,
+};
 use geardyn_core::model::simulate::{Batch, Signal};
 use geardyn_core::model::tangent::Tangent1;
 use geardyn_core::model::{Form as CoreForm, GearModel, System};
@@ -126,6 +128,28 @@ fn sweep_dict<'py>(
     Ok(d)
 }
 
+/// The form of a sweep's points (models[i] at omegas[i], per line): one Ω per model, at least
+/// one point per line, one form for all.
+fn form_of(models: &[&Vec<Py<PyModel>>], omegas: &[&Vec<f64>]) -> PyResult<Form> {
+    for (m, w) in models.iter().zip(omegas) {
+        if m.len() != w.len() || m.is_empty() {
+            return Err(to_py(Error::invalid(
+                "omegas",
+                format!("need one Ω per model and at least one point, got {} and {}", m.len(), w.len()),
+            )));
+        }
+    }
+    let form = models[0][0].get().form;
+    if models.iter().flat_map(|m| m.iter()).any(|m| m.get().form != form) {
+        return Err(to_py(Error::invalid("models", "all points of a sweep must use the same form")));
+    }
+    Ok(form)
+}
+
+fn points_of<'a>(models: &'a [Py<PyModel>], omegas: &[f64]) -> Vec<(&'a System, f64)> {
+    models.iter().map(|m| &m.get().system).zip(omegas.iter().copied()).collect()
+}
+
 /// Sweep over (model, Ω) points: models[i] at omegas[i], in parallel chains (see the core
 /// docs); `initial_states`: one start per chain instead of `initial_state` for all.
 #[pyfunction]
@@ -138,21 +162,11 @@ pub fn sweep_points<'py>(
     options: &Sweep,
     initial_states: Option<Vec<Vec<f64>>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    if models.len() != omegas.len() || models.is_empty() {
-        return Err(to_py(Error::invalid(
-            "omegas",
-            format!("need one Ω per model and at least one point, got {} and {}", models.len(), omegas.len()),
-        )));
-    }
-    let form = models[0].get().form;
-    if models.iter().any(|m| m.get().form != form) {
-        return Err(to_py(Error::invalid("models", "all points of a sweep must use the same form")));
-    }
+    let form = form_of(&[&models], &[&omegas])?;
     let opts = options.fresh();
     let per_chain = initial_states.unwrap_or_default();
     let t0 = std::time::Instant::now();
-    let points: Vec<(&System, f64)> =
-        models.iter().map(|m| &m.get().system).zip(omegas.iter().copied()).collect();
+    let points = points_of(&models, &omegas);
     let values = interruptible(py, || {
         macro_rules! go {
             ($n:literal, $m:literal, $k:literal, $f:ty) => {
@@ -162,6 +176,77 @@ pub fn sweep_points<'py>(
         dispatch!(form, go)
     })?;
     sweep_dict(py, values, form.n_state(), t0.elapsed().as_secs_f64())
+}
+
+fn speculative_form<const N: usize, const M: usize, F: CoreForm<N>>(
+    lines: &[Vec<(&System, f64)>],
+    y0: &[f64],
+    kept: &[Vec<Option<Vec<f64>>>],
+    opts: &SweepOptions,
+    coarse: &SweepOptions,
+) -> geardyn_core::Result<Vec<Speculated>>
+where
+    Tangent1<F>: CoreForm<M>,
+    for<'a> GearModel<'a, F>: OdeSystem<N>,
+    for<'a> GearModel<'a, Tangent1<F>>: OdeSystem<M>,
+{
+    let y0 = state_of::<N>(y0, F::NAME)?;
+    let kept = kept
+        .iter()
+        .map(|k| k.iter().map(|s| s.as_deref().map(|v| state_of::<N>(v, F::NAME)).transpose()).collect())
+        .collect::<geardyn_core::Result<Vec<Vec<_>>>>()?;
+    let lines: Vec<Line<'_, N>> = lines.iter().zip(&kept).map(|(p, k)| Line { points: p, kept: k }).collect();
+    speculative::<N, M, F>(&lines, &y0, opts, coarse)
+}
+
+/// The speculative parts of a continuation chain per line (models[j][i] at omegas[j][i]), in
+/// segments of `options.chain_length` started from a coarse continuation (`coarse`), with every
+/// seam's check, in one parallel call (see the core's `speculative`); `kept[j][k]`: the final
+/// state of line j's segment k when it is kept (not computed), else None. Returns per line
+/// (the values of the segments computed, one after the other; the checks of their seams).
+#[pyfunction]
+#[pyo3(signature = (models, omegas, initial_state, options, coarse, kept))]
+pub fn speculative_points<'py>(
+    py: Python<'py>,
+    models: Vec<Vec<Py<PyModel>>>,
+    omegas: Vec<Vec<f64>>,
+    initial_state: Vec<f64>,
+    options: &Sweep,
+    coarse: &Sweep,
+    kept: Vec<Vec<Option<Vec<f64>>>>,
+) -> PyResult<Vec<(Bound<'py, PyDict>, Bound<'py, PyDict>)>> {
+    if models.is_empty() || models.len() != omegas.len() || models.len() != kept.len() {
+        return Err(to_py(Error::invalid(
+            "models",
+            format!(
+                "need at least one line and as many Ω and kept lists as lines, got {}, {} and {}",
+                models.len(),
+                omegas.len(),
+                kept.len()
+            ),
+        )));
+    }
+    let form = form_of(&models.iter().collect::<Vec<_>>(), &omegas.iter().collect::<Vec<_>>())?;
+    let (opts, coarse) = (options.fresh(), coarse.fresh());
+    let t0 = std::time::Instant::now();
+    let lines: Vec<Vec<(&System, f64)>> = models.iter().zip(&omegas).map(|(m, w)| points_of(m, w)).collect();
+    let got = interruptible(py, || {
+        macro_rules! go {
+            ($n:literal, $m:literal, $k:literal, $f:ty) => {
+                speculative_form::<$n, $k, $f>(&lines, &initial_state, &kept, &opts, &coarse)
+            };
+        }
+        dispatch!(form, go)
+    })?;
+    let wall = t0.elapsed().as_secs_f64();
+    got.into_iter()
+        .map(|g| {
+            Ok((
+                sweep_dict(py, g.values, form.n_state(), wall)?,
+                sweep_dict(py, g.seams, form.n_state(), wall)?,
+            ))
+        })
+        .collect()
 }
 
 /// Classify and check the settledness of a record: its section rows (points × columns), its

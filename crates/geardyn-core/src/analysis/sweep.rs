@@ -246,6 +246,115 @@ where
     Ok(())
 }
 
+/// What the tasks of one sweep call share: its options, one slot per value, and the error that
+/// ends the call (an interrupt or a failed allocation: every chain stops at its next point).
+/// Every value lands in its own slot: scheduling cannot change any result.
+struct Tasks<'a> {
+    opts: &'a SweepOptions,
+    slots: Vec<OnceLock<SweepValue>>,
+    fatal: OnceLock<Error>,
+}
+
+impl<'a> Tasks<'a> {
+    fn new(opts: &'a SweepOptions, slots: usize) -> Self {
+        Tasks { opts, slots: (0..slots).map(|_| OnceLock::new()).collect(), fatal: OnceLock::new() }
+    }
+
+    fn put(&self, slot: usize, v: SweepValue) {
+        self.slots[slot].set(v).expect("each point computed once");
+    }
+
+    fn stop(&self, e: Error) {
+        let _ = self.fatal.set(e);
+    }
+
+    fn stopped(&self) -> bool {
+        self.fatal.get().is_some()
+    }
+
+    /// The value of every slot (None: never computed), or the error that ended the call.
+    fn finish(self) -> Result<Vec<Option<SweepValue>>> {
+        match self.fatal.into_inner() {
+            Some(e) => Err(e),
+            None => Ok(self.slots.into_iter().map(OnceLock::into_inner).collect()),
+        }
+    }
+
+    /// One chain: the points in order, their values into the slots from `slot`, the first from
+    /// `start` and each next one (with continuation; else each) from the previous final state,
+    /// from `reset` after a failed point. The Lyapunov exponent of an aperiodic point starts
+    /// from its final state and feeds nothing back into the chain, so it is spawned as a task of
+    /// its own the moment the trajectory is done: threads whose chains have finished take these
+    /// tasks over instead of idling. Returns the last point's final state (NaN if it failed;
+    /// None if the call was stopped).
+    fn chain<'s, const N: usize, const M: usize, F: Form<N>>(
+        &'s self,
+        scope: &rayon::Scope<'s>,
+        points: &'s [(&'s System, f64)],
+        slot: usize,
+        start: [f64; N],
+        reset: [f64; N],
+    ) -> Option<[f64; N]>
+    where
+        Tangent1<F>: Form<M>,
+        for<'m> GearModel<'m, F>: OdeSystem<N>,
+        for<'m> GearModel<'m, Tangent1<F>>: OdeSystem<M>,
+    {
+        let opts = self.opts;
+        let mut state = start;
+        let mut last = [f64::NAN; N];
+        for (i, &(sys, omega)) in points.iter().enumerate() {
+            if self.stopped() {
+                return None;
+            }
+            let from = if opts.continuation { state } else { start };
+            match trajectory_point::<N, F>(sys, omega, &from, opts) {
+                Ok(mut p) => {
+                    last.copy_from_slice(&p.value.final_state);
+                    if opts.continuation {
+                        state = last;
+                    }
+                    if p.needs_lyapunov(opts) {
+                        scope.spawn(move |_| {
+                            // A failed exponent marks the value but keeps its trajectory
+                            // (the chain went on from its final state).
+                            match add_lyapunov::<N, M, F>(&mut p, sys, omega, opts) {
+                                Err(e) if is_fatal(&e) => return self.stop(e),
+                                Err(e) => {
+                                    p.value.error = Some(format!("Lyapunov exponent: {e}"));
+                                    p.value.failure = e.failure_code();
+                                    p.value.motion = Motion::Unresolved;
+                                }
+                                Ok(()) => {}
+                            }
+                            self.put(slot + i, p.value);
+                        });
+                    } else {
+                        self.put(slot + i, p.value);
+                    }
+                }
+                Err(e) if is_fatal(&e) => {
+                    self.stop(e);
+                    return None;
+                }
+                Err(e) => {
+                    state = reset; // continue the chain from its initial state after a failure
+                    last = [f64::NAN; N];
+                    self.put(slot + i, failed::<N>(&e));
+                }
+            }
+        }
+        Some(last)
+    }
+}
+
+fn pool(threads: usize) -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| Error::invalid("threads", e.to_string()))
+}
+
 /// Sweep the points (system, Ω); returns one value per point, in order.
 pub fn sweep<const N: usize, const M: usize, F: Form<N>>(
     points: &[(&System, f64)],
@@ -279,27 +388,11 @@ where
             ));
         }
     }
-    // Chains run in parallel, each point continuing from the one before. The Lyapunov exponent
-    // of an aperiodic point starts from its final state and feeds nothing back into the chain,
-    // so it is spawned as a task of its own the moment the trajectory is done: threads whose
-    // chains have finished take these tasks over, instead of idling until the last chain ends.
-    // Every value lands in its own slot; scheduling cannot change any result.
     let first = chains.first().map_or(0, |c| c.0);
-    let slots: Vec<OnceLock<SweepValue>> =
-        (first..chains.last().map_or(0, |c| c.1)).map(|_| OnceLock::new()).collect();
-    let put = |i: usize, v: SweepValue| slots[i - first].set(v).expect("each point computed once");
-    // an interrupt or a failed allocation ends the sweep: chains stop at their next point
-    let fatal: OnceLock<Error> = OnceLock::new();
-    let stop = |e: Error| {
-        let _ = fatal.set(e);
-    };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads)
-        .build()
-        .map_err(|e| Error::invalid("threads", e.to_string()))?;
-    pool.install(|| {
+    let tasks = Tasks::new(opts, chains.last().map_or(0, |c| c.1) - first);
+    pool(opts.threads)?.install(|| {
         rayon::scope(|scope| {
-            let (put, fatal, stop) = (&put, &fatal, &stop);
+            let tasks = &tasks;
             let run_chain = |k: usize, (a, b): (usize, usize)| {
                 let (y0, warm) = match starts {
                     Starts::All(y) => (y, true),
@@ -310,55 +403,212 @@ where
                     for &(sys, omega) in &points[a.saturating_sub(opts.warmup)..a] {
                         match trajectory_point::<N, F>(sys, omega, &state, opts) {
                             Ok(p) => state.copy_from_slice(&p.value.final_state),
-                            Err(e) if is_fatal(&e) => return stop(e),
+                            Err(e) if is_fatal(&e) => return tasks.stop(e),
                             Err(_) => {}
                         }
                     }
                 }
-                for (i, &(sys, omega)) in points.iter().enumerate().take(b).skip(a) {
-                    if fatal.get().is_some() {
-                        return;
-                    }
-                    let start = if opts.continuation { state } else { *y0 };
-                    match trajectory_point::<N, F>(sys, omega, &start, opts) {
-                        Ok(mut p) => {
-                            if opts.continuation {
-                                state.copy_from_slice(&p.value.final_state);
-                            }
-                            if p.needs_lyapunov(opts) {
-                                scope.spawn(move |_| {
-                                    // A failed exponent marks the value but keeps its
-                                    // trajectory (the chain went on from its final state).
-                                    match add_lyapunov::<N, M, F>(&mut p, sys, omega, opts) {
-                                        Err(e) if is_fatal(&e) => return stop(e),
-                                        Err(e) => {
-                                            p.value.error = Some(format!("Lyapunov exponent: {e}"));
-                                            p.value.failure = e.failure_code();
-                                            p.value.motion = Motion::Unresolved;
-                                        }
-                                        Ok(()) => {}
-                                    }
-                                    put(i, p.value);
-                                });
-                            } else {
-                                put(i, p.value);
-                            }
-                        }
-                        Err(e) if is_fatal(&e) => return stop(e),
-                        Err(e) => {
-                            state = *y0; // continue the chain from the initial state after a failure
-                            put(i, failed::<N>(&e));
-                        }
-                    }
-                }
+                tasks.chain::<N, M, F>(scope, &points[a..b], a - first, state, *y0);
             };
             chains.par_iter().enumerate().for_each(|(k, &c)| run_chain(k, c));
         })
     });
-    if let Some(e) = fatal.into_inner() {
-        return Err(e);
+    Ok(tasks.finish()?.into_iter().map(|v| v.expect("every point computed")).collect())
+}
+
+/// One direction of a speculative continuation sweep (see `speculative`): its points in sweep
+/// order, and per segment the final state of a segment already verified (kept, not computed
+/// again: the next seam starts there) or None for a segment to compute.
+#[derive(Debug, Clone, Copy)]
+pub struct Line<'a, const N: usize> {
+    pub points: &'a [(&'a System, f64)],
+    pub kept: &'a [Option<[f64; N]>],
+}
+
+/// What `speculative` computed for one line.
+#[derive(Debug, Clone)]
+pub struct Speculated {
+    /// The values of every segment not kept, segment after segment.
+    pub values: Vec<SweepValue>,
+    /// Per segment not kept, after the first: its first point continued from the previous
+    /// segment's end (the check of its seam), in segment order.
+    pub seams: Vec<SweepValue>,
+}
+
+/// A state to start from: the given one when finite, else the initial state.
+fn usable<const N: usize>(state: &[f64; N], y0: &[f64; N]) -> [f64; N] {
+    if state.iter().all(|v| v.is_finite()) {
+        *state
+    } else {
+        *y0
     }
-    Ok(slots.into_iter().map(|s| s.into_inner().expect("every point computed")).collect())
+}
+
+/// The speculative parts of a continuation chain per line, cut into segments of
+/// `opts.chain_length` points, all in one pool so that no thread waits for another phase: a
+/// cheap continuation over the line (`coarse`: one chain from `y0`) gives segment k its start,
+/// the (usable) final state of the point before it, and the segment is spawned the moment that
+/// state is known (the first starts from `y0` at once); when a segment's chain is done, the
+/// check of the next seam (its first point continued from this segment's last final state, or
+/// `y0` after a failure) is spawned. Each value is what the same chain run on its own gives:
+/// results are bit-identical with any number of threads. Whether a seam holds is the caller's
+/// to judge.
+pub fn speculative<const N: usize, const M: usize, F: Form<N>>(
+    lines: &[Line<'_, N>],
+    y0: &[f64; N],
+    opts: &SweepOptions,
+    coarse: &SweepOptions,
+) -> Result<Vec<Speculated>>
+where
+    Tangent1<F>: Form<M>,
+    for<'a> GearModel<'a, F>: OdeSystem<N>,
+    for<'a> GearModel<'a, Tangent1<F>>: OdeSystem<M>,
+{
+    opts.validate()?;
+    coarse.validate()?;
+    let seg = opts.chain_length;
+    for line in lines {
+        let segments = line.points.len().div_ceil(seg);
+        if line.kept.len() != segments {
+            return Err(Error::invalid(
+                "kept",
+                format!("need one entry per segment ({segments}), got {}", line.kept.len()),
+            ));
+        }
+    }
+    // slots: per line its points, then its seams (one per segment)
+    let mut bases = Vec::with_capacity(lines.len());
+    let mut slots = 0;
+    for line in lines {
+        bases.push((slots, slots + line.points.len()));
+        slots += line.points.len() + line.kept.len();
+    }
+    let tasks = Tasks::new(opts, slots);
+    pool(opts.threads)?.install(|| {
+        rayon::scope(|scope| {
+            for (line, &(values, seams)) in lines.iter().zip(&bases) {
+                let job = Speculation { tasks: &tasks, line: *line, y0: *y0, values, seams };
+                job.spawn::<M, F>(scope, coarse);
+            }
+        })
+    });
+    let mut slots = tasks.finish()?;
+    let mut take = |a: usize, b: usize| -> Vec<SweepValue> {
+        slots[a..b].iter_mut().map(|s| s.take().expect("every point computed")).collect()
+    };
+    let mut out = Vec::with_capacity(lines.len());
+    for (line, &(values, seams)) in lines.iter().zip(&bases) {
+        let n = line.points.len();
+        let todo: Vec<usize> = (0..line.kept.len()).filter(|&k| line.kept[k].is_none()).collect();
+        let mut got = Speculated { values: Vec::new(), seams: Vec::new() };
+        for &k in &todo {
+            got.values.extend(take(values + k * seg, values + ((k + 1) * seg).min(n)));
+            if k > 0 {
+                got.seams.extend(take(seams + k, seams + k + 1));
+            }
+        }
+        out.push(got);
+    }
+    Ok(out)
+}
+
+/// The tasks of one line of `speculative`.
+#[derive(Clone, Copy)]
+struct Speculation<'s, const N: usize> {
+    tasks: &'s Tasks<'s>,
+    line: Line<'s, N>,
+    y0: [f64; N],
+    /// First slot of the line's values and of its seams.
+    values: usize,
+    seams: usize,
+}
+
+impl<'s, const N: usize> Speculation<'s, N> {
+    fn todo(&self, k: usize) -> bool {
+        self.line.kept.get(k).is_some_and(Option::is_none)
+    }
+
+    fn range(&self, k: usize) -> (usize, usize) {
+        let seg = self.tasks.opts.chain_length;
+        (k * seg, ((k + 1) * seg).min(self.line.points.len()))
+    }
+
+    /// Spawn what can start now: the coarse chain (if a later segment needs it), segment 0,
+    /// and the seams after kept segments.
+    fn spawn<const M: usize, F: Form<N>>(self, scope: &rayon::Scope<'s>, coarse: &'s SweepOptions)
+    where
+        Tangent1<F>: Form<M>,
+        for<'a> GearModel<'a, F>: OdeSystem<N>,
+        for<'a> GearModel<'a, Tangent1<F>>: OdeSystem<M>,
+    {
+        let segments = self.line.kept.len();
+        if let Some(last) = (1..segments).rev().find(|&k| self.todo(k)) {
+            scope.spawn(move |scope| self.coarse::<M, F>(scope, coarse, last));
+        }
+        if self.todo(0) {
+            scope.spawn(move |scope| self.segment::<M, F>(scope, 0, self.y0));
+        }
+        for k in 1..segments {
+            if let (Some(end), true) = (self.line.kept[k - 1], self.todo(k)) {
+                scope.spawn(move |scope| self.seam::<M, F>(scope, k, end));
+            }
+        }
+    }
+
+    /// The coarse continuation from y0 up to the start of segment `last`, spawning every
+    /// segment to compute as its start becomes known.
+    fn coarse<const M: usize, F: Form<N>>(self, scope: &rayon::Scope<'s>, coarse: &SweepOptions, last: usize)
+    where
+        Tangent1<F>: Form<M>,
+        for<'a> GearModel<'a, F>: OdeSystem<N>,
+        for<'a> GearModel<'a, Tangent1<F>>: OdeSystem<M>,
+    {
+        let (end, _) = self.range(last);
+        let mut state = self.y0;
+        for (i, &(sys, omega)) in self.line.points[..end].iter().enumerate() {
+            if self.tasks.stopped() {
+                return;
+            }
+            match trajectory_point::<N, F>(sys, omega, &state, coarse) {
+                Ok(p) => state.copy_from_slice(&p.value.final_state),
+                Err(e) if is_fatal(&e) => return self.tasks.stop(e),
+                Err(_) => state = self.y0, // as a chain goes on after a failed point
+            }
+            let k = (i + 1) / self.tasks.opts.chain_length;
+            if (i + 1) % self.tasks.opts.chain_length == 0 && self.todo(k) {
+                let start = usable(&state, &self.y0);
+                scope.spawn(move |scope| self.segment::<M, F>(scope, k, start));
+            }
+        }
+    }
+
+    /// Segment k from `start` (and from it again after a failed point); then the next seam.
+    fn segment<const M: usize, F: Form<N>>(self, scope: &rayon::Scope<'s>, k: usize, start: [f64; N])
+    where
+        Tangent1<F>: Form<M>,
+        for<'a> GearModel<'a, F>: OdeSystem<N>,
+        for<'a> GearModel<'a, Tangent1<F>>: OdeSystem<M>,
+    {
+        let (a, b) = self.range(k);
+        let points = &self.line.points[a..b];
+        if let Some(last) = self.tasks.chain::<N, M, F>(scope, points, self.values + a, start, start) {
+            if self.todo(k + 1) {
+                let end = usable(&last, &self.y0);
+                scope.spawn(move |scope| self.seam::<M, F>(scope, k + 1, end));
+            }
+        }
+    }
+
+    /// The check of seam k: segment k's first point continued from `end` (the true state).
+    fn seam<const M: usize, F: Form<N>>(self, scope: &rayon::Scope<'s>, k: usize, end: [f64; N])
+    where
+        Tangent1<F>: Form<M>,
+        for<'a> GearModel<'a, F>: OdeSystem<N>,
+        for<'a> GearModel<'a, Tangent1<F>>: OdeSystem<M>,
+    {
+        let (a, _) = self.range(k);
+        self.tasks.chain::<N, M, F>(scope, &self.line.points[a..a + 1], self.seams + k, end, end);
+    }
 }
 
 #[cfg(test)]
@@ -414,5 +664,87 @@ mod tests {
             exponents += g.lyapunov.is_finite() as usize;
         }
         assert!(exponents > 0, "no point exercised the Lyapunov phase");
+    }
+    /// Two values the same bit for bit (state, section, class, exponent, error).
+    fn same(a: &SweepValue, b: &SweepValue) {
+        assert_eq!(
+            a.final_state.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            b.final_state.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
+        assert_eq!(a.section, b.section);
+        assert_eq!(a.motion, b.motion);
+        assert_eq!(a.lyapunov.to_bits(), b.lyapunov.to_bits());
+        assert_eq!(a.error, b.error);
+    }
+
+    /// The speculative pipeline (coarse chain, segments spawned as their starts are known, seam
+    /// checks spawned as segments end) gives exactly what its parts give as separate sweeps: the
+    /// coarse chain, each segment from the coarse state before it, each seam from the previous
+    /// segment's end (y0 after a failure) or a kept segment's given end; on 1 and 2 threads.
+    #[test]
+    fn speculative_equals_its_parts_run_one_by_one() {
+        let sys = rectangular_system();
+        let omegas = [0.8, 0.9, 1.3, 2000.0, 1.1, 1.3, 0.95];
+        let points: Vec<(&System, f64)> = omegas.iter().map(|&w| (&sys, w)).collect();
+        let opts = SweepOptions {
+            sim: Options { transient: 4, periods: 12, ..Options::default() },
+            section: Section::Stroboscopic,
+            continuation: true,
+            chain_length: 2,
+            warmup: 0,
+            lyapunov_periods: 16,
+            classify: ClassifyOptions::default(),
+            max_section_points: 64,
+            threads: 1,
+            chains: None,
+        };
+        let coarse = SweepOptions {
+            sim: Options { transient: 3, periods: 1, ..opts.sim },
+            chain_length: points.len(),
+            lyapunov_periods: 0,
+            ..opts
+        };
+        let y0 = [0.0; 6];
+        let run = |pts: &[(&System, f64)], start: [f64; 6], o: &SweepOptions| {
+            let o = SweepOptions { chain_length: pts.len(), ..*o };
+            sweep::<6, 12, Bearing3>(pts, Starts::PerChain(&[start]), &o).unwrap()
+        };
+        let ends = run(&points, y0, &coarse);
+        let start = |k: usize| {
+            if k == 0 {
+                y0
+            } else {
+                usable(&ends[2 * k - 1].final_state.as_slice().try_into().unwrap(), &y0)
+            }
+        };
+        let segment = |k: usize| run(&points[2 * k..(2 * k + 2).min(7)], start(k), &opts);
+        let end =
+            |v: &[SweepValue]| usable(&v.last().unwrap().final_state.as_slice().try_into().unwrap(), &y0);
+        let kept_end = [0.01, 0.0, 0.0, 0.0, 0.0, 0.0];
+        for (kept, threads) in [([None; 4], 1), ([None; 4], 2), ([None, Some(kept_end), None, None], 2)] {
+            let line = Line { points: &points, kept: &kept };
+            let got = speculative::<6, 12, Bearing3>(
+                &[line, line],
+                &y0,
+                &SweepOptions { threads, ..opts },
+                &coarse,
+            )
+            .unwrap();
+            let todo: Vec<usize> = (0..4).filter(|&k| kept[k].is_none()).collect();
+            let want: Vec<SweepValue> = todo.iter().flat_map(|&k| segment(k)).collect();
+            let seams: Vec<SweepValue> = todo
+                .iter()
+                .filter(|&&k| k > 0)
+                .flat_map(|&k| {
+                    run(&points[2 * k..2 * k + 1], kept[k - 1].unwrap_or_else(|| end(&segment(k - 1))), &opts)
+                })
+                .collect();
+            assert!(want.iter().any(|v| v.lyapunov.is_finite()), "an exponent is computed");
+            for g in &got {
+                assert_eq!((g.values.len(), g.seams.len()), (want.len(), seams.len()));
+                g.values.iter().zip(&want).chain(g.seams.iter().zip(&seams)).for_each(|(a, b)| same(a, b));
+            }
+        }
+        assert!(ends[3].error.is_some(), "the failure at Ω = 2000 exercises the reset");
     }
 }
