@@ -1,6 +1,8 @@
 """The CLI end to end: files written, --json parseable and consistent, bad input refused."""
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -152,11 +154,49 @@ def test_bifurcation_command_and_resume(tmp_path):
     first = read_netcdf(tmp_path / "bifurcation_dtvms.nc")
     from unittest import mock
 
-    with mock.patch("geardyn.sweep._core.sweep_points", side_effect=AssertionError("recomputed")):
+    recomputed = AssertionError("recomputed")
+    with (
+        mock.patch("geardyn.sweep._core.sweep_points", side_effect=recomputed),
+        mock.patch("geardyn.sweep._core.speculative_points", side_effect=recomputed),
+    ):
         r = runner.invoke(app, [*args, "--resume"])  # everything is done: resume recomputes nothing
     assert r.exit_code == 0, r.output
     again = read_netcdf(tmp_path / "bifurcation_dtvms.nc")
     np.testing.assert_array_equal(first.section_delta.values, again.section_delta.values)
+
+
+def test_bifurcation_imports_its_writers_while_the_core_computes(tmp_path):
+    """xarray (with the dask modules it looks up), the NetCDF engine and matplotlib take about a
+    second to import: the bifurcation job loads them on a background thread while its sweep
+    computes (the jobs module itself does not import matplotlib), so they are loaded by the time
+    the core call returns, without the main thread having imported them."""
+    script = f"""
+import json, sys, threading
+import numpy as np
+from geardyn import _core, config, jobs
+
+MODULES = ("xarray", "h5netcdf", "matplotlib.pyplot")
+seen = {{"at_import": [m for m in MODULES if m in sys.modules]}}
+real = _core.speculative_points
+
+def spy(*args, **kwargs):
+    out = real(*args, **kwargs)
+    for t in threading.enumerate():  # the main thread's own imports come only after this call
+        if t is not threading.current_thread():
+            t.join()
+    seen["after_core"] = [m for m in MODULES if m in sys.modules]
+    return out
+
+_core.speculative_points = spy
+grid = np.linspace(0.96, 0.98, 4)
+conf = config.resolve("chen2026", None, None)
+jobs.bifurcation(conf, {str(tmp_path)!r}, grid, transient=10, record=8, lyapunov_periods=0, threads=1)
+print(json.dumps(seen))
+"""
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    seen = json.loads(r.stdout.splitlines()[-1])
+    assert seen == {"at_import": [], "after_core": ["xarray", "h5netcdf", "matplotlib.pyplot"]}
 
 
 def test_bifurcation_bad_range():

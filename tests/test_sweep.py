@@ -297,6 +297,46 @@ def assert_same_sweep(a, b):
         np.testing.assert_array_equal(a[v].values, b[v].values, err_msg=v)
 
 
+def test_speculative_sweep_bit_identical_with_one_or_two_threads(paper):
+    """The default sweep (segments started from the coarse continuation and their seams checked,
+    all in one core call whose tasks start as their inputs are known) gives the same bits on 1
+    and 2 threads, Lyapunov exponents included."""
+    kw = dict(transient=100, record=40, direction="both", segment=3, lyapunov_periods=50)
+    one = bifurcation(paper, CP_GRID, threads=1, **kw)
+    assert np.isfinite(one.lyapunov.values).any()
+    assert_same_sweep(one, bifurcation(paper, CP_GRID, threads=2, **kw))
+
+
+def test_rejected_seams_give_the_serial_chain(paper, monkeypatch):
+    """A segment whose seam check fails is recomputed from the true state, and the next seam is
+    checked from there: with every seam rejected the speculative sweep is the serial chain."""
+    monkeypatch.setattr(sweep, "same_attractor", lambda a, b, tol: False)
+    kw = dict(transient=60, record=24, direction="both", segment=3, lyapunov_periods=20, threads=2)
+    assert_same_sweep(bifurcation(paper, CP_GRID, **kw), bifurcation(paper, CP_GRID, speculative=False, **kw))
+
+
+def test_verified_segments_write_the_partial_dataset_once(paper, tmp_path, monkeypatch):
+    """Accepting verified segments takes no time: the partial dataset (a whole NetCDF file) is
+    written when the sweep ends, not also as the segments are accepted; after a recomputed segment
+    (that took time) it is written too (at most every PARTIAL_EVERY_S)."""
+    import geardyn.io
+
+    written = []
+    real = geardyn.io.write_netcdf
+
+    def counted(ds, path):
+        written.append(path.name)
+        return real(ds, path)
+
+    monkeypatch.setattr(geardyn.io, "write_netcdf", counted)
+    for accept, times in ((True, 1), (False, 2)):
+        monkeypatch.setattr(sweep, "same_attractor", lambda a, b, tol, accept=accept: accept)
+        written.clear()
+        bifurcation(paper, CP_GRID, checkpoint=tmp_path / f"cp{accept}", **CP)
+        assert written == ["partial.nc"] * times, accept
+        assert len(list((tmp_path / f"cp{accept}").glob("up_*.npz"))) == 4
+
+
 def test_resume_after_another_run_continues_this_run(paper, tmp_path):
     """Run A completes into a folder; run B (another load torque) is refused there, then with
     overwrite interrupted and resumed: B's sweep, none of A's values."""

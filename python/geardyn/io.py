@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
+import importlib
 import json
 import math
 import platform
+import threading
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +40,28 @@ def json_default(obj):
     if hasattr(obj, "tolist"):
         return obj.tolist()
     return float(obj)
+
+
+#: What building and writing a dataset imports on first use: xarray, the dask modules xarray
+#: looks up when it builds or writes one (when dask is installed), and the NetCDF engine.
+DATASET_MODULES = ("xarray", "dask.array", "dask.distributed", "h5netcdf")
+
+
+def preload(modules: Iterable[str]) -> threading.Thread:
+    """Import `modules` on a background thread (returned, started) while the caller computes in
+    the core, which releases the GIL: about a second of imports that would otherwise hold the
+    whole process after the computation. Only a head start: a module that fails to import is
+    skipped here, and whoever needs it meets the failure on its own import."""
+    names = tuple(modules)
+
+    def load() -> None:
+        for name in names:
+            with contextlib.suppress(Exception):
+                importlib.import_module(name)
+
+    thread = threading.Thread(target=load, name="geardyn-preload", daemon=True)
+    thread.start()
+    return thread
 
 
 def write_netcdf(ds, path: str | Path) -> Path:

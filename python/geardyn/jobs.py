@@ -13,7 +13,6 @@ from typing import Any
 
 import numpy as np
 
-from geardyn import plots
 from geardyn.analysis import run_option
 from geardyn.config import stiffness_settings
 from geardyn.geometry import GearPair
@@ -81,6 +80,7 @@ def tvms(
     config is the paper's, `reference.is_paper_config`) the paper's Table 2 is put beside ours
     and the friction figure shows the paper's Fig. 4 μ values; otherwise it shows μ = 0 and the
     config's μ (and `mus`)."""
+    from geardyn import plots
     from geardyn.reference import is_paper_config
 
     t0 = time.perf_counter()
@@ -263,6 +263,7 @@ def response(
     """Response job: time history, phase portrait with Poincaré points, spectrum, mesh force.
     `periods` recorded (default `options.response_periods`). Every option is checked before any
     work; files are written only once every figure is made."""
+    from geardyn import plots
     from geardyn.simulate import simulate
 
     spp = samples_per_period
@@ -306,6 +307,7 @@ SPECTRUM_VARIABLES = ("delta", "mesh_force")
 def write_response_tables(ds, out: Path) -> None:
     """The time series as time_series.csv (and .parquet with pyarrow) and the one-sided
     amplitude spectra of δ and F over mesh orders (plots.spectrum) as spectrum.csv."""
+    from geardyn import plots
     from geardyn.io import column_name, write_table
 
     write_table(ds, "time", out / "time_series.csv")
@@ -388,8 +390,10 @@ def bifurcation(
     the diagram (models overlaid when several), the interval table. `resume` continues the
     checkpoints in `out`, `overwrite` discards them (see geardyn.sweep.bifurcation)."""
     from geardyn.analysis import format_intervals, intervals
+    from geardyn.io import preload
     from geardyn.sweep import bifurcation as sweep
 
+    preload(["geardyn.plots"])  # matplotlib, imported while the sweep computes
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     models = stiffness or [GearBearingSystem.from_config(config).stiffness]
@@ -430,6 +434,8 @@ def bifurcation(
             "disengagement_ratio": {d: ds.disengagement_ratio.sel(direction=d).values.tolist() for d in dirs},
             "wall_time_s": ds.attrs["wall_time_s"],
         }
+    from geardyn import plots
+
     for d in results[models[0]].direction.values:
         plots.save(
             plots.plot_bifurcation({m.upper(): results[m] for m in models}, direction=str(d)),
@@ -471,6 +477,7 @@ def orbit(config: dict, out: Path, omega: float, period: int = 1, stiffness: str
     """Periodic orbit by shooting: multipliers, stability, impact sequence; figures. An orbit
     that repeats after fewer periods than asked is reported with its minimal period (and a
     warning): its multipliers over `period` periods would be powers of the true ones."""
+    from geardyn import plots
     from geardyn.floquet import minimal_period, periodic_orbit
     from geardyn.simulate import simulate
 
@@ -511,6 +518,7 @@ def continuation(
     threads: int | None = None,
 ) -> dict:
     """Continuation from Ω_start to Ω_end: branches, bifurcation points, figures over a sweep."""
+    from geardyn import plots
     from geardyn.floquet import continue_orbit
     from geardyn.sweep import bifurcation as sweep
 
@@ -585,6 +593,7 @@ def frequency_response(
     their located edges and the ISO 6336-1 inputs. Periods default to FREQUENCY_DEFAULTS."""
     import json
 
+    from geardyn import plots
     from geardyn.frequency import CURVES, frequency_response, saved_bands
     from geardyn.options import FREQUENCY_DEFAULTS
 
@@ -730,6 +739,7 @@ def damage(
     that gear); writes damage.nc (indicators, spectra, revolution averages per case),
     indicators.csv, indicators.png, spectra.png. Defaults: DAMAGE_DEFAULTS. Every input is checked
     before any work; files are written once every case is done."""
+    from geardyn import plots
     from geardyn.options import DAMAGE_DEFAULTS, check_omega
     from geardyn.signatures import severity_study
 

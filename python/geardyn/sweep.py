@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from geardyn import _core
+from geardyn.io import DATASET_MODULES, preload
 from geardyn.options import (
     CLASSIFICATION,
     EVENT_KINDS,
@@ -201,6 +202,7 @@ def bifurcation(
     def partial():
         return _dataset(done, systems[0], omegas, pname, pvalues, n, options)
 
+    preload(DATASET_MODULES)  # imported while the core computes, not after it
     try:
         if speculative:
             coarse = _core.Sweep(
@@ -419,8 +421,8 @@ def _run_speculative(
                         [(d, k + 1) for d in redo if k + 1 not in done[d]], lambda d, kk: final(d, kk - 1)
                     )
                 )
-        if checkpoint is not None:
-            _save_checkpoint(Path(checkpoint), key, done, dataset)
+        if checkpoint is not None:  # the partial dataset only after a recomputation took time
+            _save_checkpoint(Path(checkpoint), key, done, dataset if redo else None)
         if progress is not None:
             progress(sum(len(v) for v in done.values()), total)
 
@@ -726,9 +728,9 @@ PARTIAL_EVERY_S = 5.0
 _partial_written: dict[Path, float] = {}
 
 
-def _save_checkpoint(folder: Path, key: str, done: dict, dataset, force: bool = False) -> None:
+def _save_checkpoint(folder: Path, key: str, done: dict, dataset=None, force: bool = False) -> None:
     """Every finished chain as it came from the core (exact), stamped with the sweep's
-    fingerprint, plus the partial dataset (`dataset()`, see PARTIAL_EVERY_S)."""
+    fingerprint, plus the partial dataset (`dataset()` unless None, see PARTIAL_EVERY_S)."""
     from geardyn.io import write_netcdf
 
     for d, chains in done.items():
@@ -739,6 +741,8 @@ def _save_checkpoint(folder: Path, key: str, done: dict, dataset, force: bool = 
             with atomic(folder / f"{d}_{c:05d}.npz") as tmp:
                 np.savez(tmp, fingerprint=np.array(key), **arrays)
             ch[_STORED] = True
+    if dataset is None:
+        return
     now = time.monotonic()
     if force or now - _partial_written.get(folder, -math.inf) >= PARTIAL_EVERY_S:
         write_netcdf(dataset(), folder / "partial.nc")
