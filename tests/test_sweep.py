@@ -378,6 +378,7 @@ def test_fresh_run_of_the_same_inputs_is_refused_not_guessed(paper, tmp_path, mo
         raise AssertionError("a completed checkpoint is reused, not recomputed")
 
     monkeypatch.setattr(sweep._core, "sweep_points", no_core)
+    monkeypatch.setattr(sweep._core, "speculative_points", no_core)
     assert_same_sweep(bifurcation(paper, CP_GRID, checkpoint=cp, resume=True, **CP), whole)
 
 
