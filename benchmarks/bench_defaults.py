@@ -6,8 +6,9 @@
    two interleaved, best of 5. Target: FTTVMS within 1.2× DTVMS per RHS.
 2. `geardyn bifurcation --preset chen2026` with its defaults (1001 values, continuation up,
    Lyapunov exponents for aperiodic values), the whole process (start-up, files, figures) with
-   `--threads 1` and `--threads 2`, alternating, best of 2. Targets: ≤ 10 s on 2 threads,
-   ≥ 1.8× from 1 to 2.
+   `--threads 1` and `--threads 2`, alternating, best of 2; and `--threads 1` on one core (the
+   process pinned to it: its imports on a background thread cannot use the other core then).
+   Targets: ≤ 10 s on 2 threads, ≥ 1.8× from 1 to 2.
 3. The 100,000-period disengagement run at Ω = 0.95, rtol 1e-8: the core's time. Target ≤ 1.2 s.
 """
 
@@ -64,13 +65,21 @@ def bench_stiffness_models() -> dict:
     return out
 
 
+#: The CLI runs: label → (--threads, pinned to one core).
+CLI_RUNS = {"2": (2, False), "1": (1, False), "1 on 1 core": (1, True)}
+
+
+def one_core() -> None:
+    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+
+
 def bench_cli_bifurcation() -> dict:
     exe = Path(sys.executable).with_name("geardyn")
-    walls: dict[int, list[float]] = {2: [], 1: []}
+    walls: dict[str, list[float]] = {k: [] for k in CLI_RUNS}
     with tempfile.TemporaryDirectory() as tmp:
         for rep in range(CLI_REPS):
-            for threads in (2, 1):
-                out = Path(tmp) / f"b{threads}-{rep}"
+            for label, (threads, pinned) in CLI_RUNS.items():
+                out = Path(tmp) / f"b-{label.replace(' ', '_')}-{rep}"
                 t0 = time.perf_counter()
                 subprocess.run(
                     [
@@ -85,10 +94,16 @@ def bench_cli_bifurcation() -> dict:
                     ],
                     check=True,
                     capture_output=True,
+                    preexec_fn=one_core if pinned else None,
                 )
-                walls[threads].append(time.perf_counter() - t0)
+                walls[label].append(time.perf_counter() - t0)
     best = {k: min(v) for k, v in walls.items()}
-    return {"wall_s": best, "runs": walls, "speedup": best[1] / best[2]}
+    return {
+        "wall_s": best,
+        "runs": walls,
+        "speedup": best["1"] / best["2"],
+        "speedup_cores": best["1 on 1 core"] / best["2"],
+    }
 
 
 def bench_long() -> dict:
@@ -121,12 +136,16 @@ def main() -> dict:
         )
     r = stiff["ratio_per_rhs"]
     print(f"| FTTVMS / DTVMS per RHS | {r:.2f}× | ≤ 1.2× | {verdict(r <= 1.2)} |")
-    w, sp = cli["wall_s"], cli["speedup"]
+    w, sp, spc = cli["wall_s"], cli["speedup"], cli["speedup_cores"]
     print(
-        f"| `geardyn bifurcation` defaults, 2 threads, whole process | {w[2]:.1f} s | ≤ 10 s "
-        f"| {verdict(w[2] <= 10)} |"
+        f"| `geardyn bifurcation` defaults, 2 threads, whole process | {w['2']:.1f} s | ≤ 10 s "
+        f"| {verdict(w['2'] <= 10)} |"
     )
-    print(f"| same, 1 thread | {w[1]:.1f} s (speed-up {sp:.2f}×) | ≥ 1.8× | {verdict(sp >= 1.8)} |")
+    print(f"| same, 1 thread | {w['1']:.1f} s (speed-up {sp:.2f}×) | ≥ 1.8× | {verdict(sp >= 1.8)} |")
+    print(
+        f"| same, 1 thread on 1 core | {w['1 on 1 core']:.1f} s (speed-up {spc:.2f}×) | ≥ 1.8× "
+        f"| {verdict(spc >= 1.8)} |"
+    )
     print(
         f"| 100,000-period disengagement, rtol {RTOL:g} | {long['core_s']:.2f} s core, "
         f"{long['us_per_period']:.1f} µs/period, {long['ns_per_rhs']:.1f} ns/RHS | ≤ 1.2 s | "

@@ -199,6 +199,19 @@ print(json.dumps(seen))
     assert seen == {"at_import": [], "after_core": ["xarray", "h5netcdf", "matplotlib.pyplot"]}
 
 
+def test_the_console_entry_leaves_its_objects_to_the_os():
+    """`geardyn` ends with main(): what is left is frozen out of the garbage collector, so the
+    interpreter's final collections (0.2 s over xarray's, dask's and matplotlib's objects) do
+    not hold every run."""
+    script = (
+        "import gc; from geardyn.cli import main; "
+        "code = main(['--version']); print(code, gc.get_freeze_count())"
+    )
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    code, frozen = r.stdout.split()[-2:]
+    assert r.returncode == 0 and code == "0" and int(frozen) > 0, r.stdout + r.stderr
+
+
 def test_bifurcation_bad_range():
     r = runner.invoke(app, ["bifurcation", "--omega", "0.9:1.0"])
     assert r.exit_code == 2 and "start:stop:count" in r.output

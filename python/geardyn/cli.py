@@ -9,6 +9,7 @@ refuses, naming the pid of the first.
 from __future__ import annotations
 
 import contextlib
+import gc
 import json
 import os
 import sys
@@ -971,7 +972,17 @@ def continue_(
 
 def main(argv: list[str] | None = None) -> int:
     """The console entry: the app, with every user error, failed computation and interrupt
-    ending in a short message and its exit code (EXIT_*), never a traceback."""
+    ending in a short message and its exit code (EXIT_*), never a traceback. The process ends
+    with it, so what is left is frozen out of the garbage collector: the interpreter's final
+    collections over the objects of every library loaded (xarray, dask, matplotlib) took 0.2 s at
+    the end of each run, for memory the OS takes back at once."""
+    try:
+        return _command(argv)
+    finally:
+        gc.freeze()
+
+
+def _command(argv: list[str] | None) -> int:
     # usage errors (unknown option, bad value type): click's, vendored by recent typer
     usage = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
     try:
