@@ -165,6 +165,20 @@ def test_bifurcation_command_and_resume(tmp_path):
     np.testing.assert_array_equal(first.section_delta.values, again.section_delta.values)
 
 
+def test_bifurcation_job_writes_its_dataset_once(tmp_path, netcdf_writes):
+    """The completed sweep's checkpoint holds the dataset it returns (its partial dataset, written
+    as the sweep ends): the job's bifurcation_<model>.nc is a copy of it, not a second write."""
+    from geardyn import config, jobs
+
+    grid = np.linspace(0.96, 0.98, 4)
+    conf = config.resolve("chen2026", None, None)
+    jobs.bifurcation(conf, tmp_path, grid, transient=10, record=8, lyapunov_periods=0, threads=1)
+    assert netcdf_writes == ["partial.nc"]
+    a = read_netcdf(tmp_path / "bifurcation_dtvms.nc")
+    b = read_netcdf(tmp_path / "checkpoint_dtvms" / "partial.nc")
+    assert a.identical(b) and a.motion.size == 4
+
+
 def test_bifurcation_imports_its_writers_while_the_core_computes(tmp_path):
     """xarray (with the dask modules it looks up), the NetCDF engine and matplotlib take about a
     second to import: the bifurcation job loads them on a background thread while its sweep

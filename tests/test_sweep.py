@@ -315,25 +315,15 @@ def test_rejected_seams_give_the_serial_chain(paper, monkeypatch):
     assert_same_sweep(bifurcation(paper, CP_GRID, **kw), bifurcation(paper, CP_GRID, speculative=False, **kw))
 
 
-def test_verified_segments_write_the_partial_dataset_once(paper, tmp_path, monkeypatch):
+def test_verified_segments_write_the_partial_dataset_once(paper, tmp_path, monkeypatch, netcdf_writes):
     """Accepting verified segments takes no time: the partial dataset (a whole NetCDF file) is
     written when the sweep ends, not also as the segments are accepted; after a recomputed segment
     (that took time) it is written too (at most every PARTIAL_EVERY_S)."""
-    import geardyn.io
-
-    written = []
-    real = geardyn.io.write_netcdf
-
-    def counted(ds, path):
-        written.append(path.name)
-        return real(ds, path)
-
-    monkeypatch.setattr(geardyn.io, "write_netcdf", counted)
     for accept, times in ((True, 1), (False, 2)):
         monkeypatch.setattr(sweep, "same_attractor", lambda a, b, tol, accept=accept: accept)
-        written.clear()
+        netcdf_writes.clear()
         bifurcation(paper, CP_GRID, checkpoint=tmp_path / f"cp{accept}", **CP)
-        assert written == ["partial.nc"] * times, accept
+        assert netcdf_writes == ["partial.nc"] * times, accept
         assert len(list((tmp_path / f"cp{accept}").glob("up_*.npz"))) == 4
 
 

@@ -18,7 +18,7 @@ from geardyn.config import stiffness_settings
 from geardyn.geometry import GearPair
 from geardyn.io import to_json, write_netcdf
 from geardyn.options import CLASSIFICATION, response_periods
-from geardyn.outdir import result_files, write_csv, write_text
+from geardyn.outdir import copy_file, result_files, write_csv, write_text
 from geardyn.stiffness import fourier_fit, mesh_stiffness
 from geardyn.stiffness.mesh import GEARS
 from geardyn.system import GearBearingSystem
@@ -391,6 +391,7 @@ def bifurcation(
     checkpoints in `out`, `overwrite` discards them (see geardyn.sweep.bifurcation)."""
     from geardyn.analysis import format_intervals, intervals
     from geardyn.io import preload
+    from geardyn.sweep import PARTIAL_DATASET
     from geardyn.sweep import bifurcation as sweep
 
     preload(["geardyn.plots"])  # matplotlib, imported while the sweep computes
@@ -400,6 +401,7 @@ def bifurcation(
     results, summary = {}, {}
     for model in models:
         system = system_of(config, model)
+        checkpoint = out / f"checkpoint_{model}"
         ds = sweep(
             system,
             omega,
@@ -411,13 +413,13 @@ def bifurcation(
             atol=rtol * 1e-2,
             lyapunov_periods=lyapunov_periods,
             threads=threads,
-            checkpoint=out / f"checkpoint_{model}",
+            checkpoint=checkpoint,
             resume=resume,
             overwrite=overwrite,
             speculative=speculative,
             progress=(lambda d, t, m=model: progress(m, d, t)) if progress else None,
         )
-        write_netcdf(ds, out / f"bifurcation_{model}.nc")
+        copy_file(checkpoint / PARTIAL_DATASET, out / f"bifurcation_{model}.nc")  # ds, as written there
         results[model] = ds
         dirs = list(ds.direction.values)
         table = {d: intervals(ds, d) for d in dirs}

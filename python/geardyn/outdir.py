@@ -17,6 +17,7 @@ import csv
 import hashlib
 import json
 import os
+import shutil
 import time
 import uuid
 from collections.abc import Iterator
@@ -89,6 +90,13 @@ def atomic(path: str | Path) -> Iterator[Path]:
 def write_text(path: str | Path, text: str) -> Path:
     with atomic(path) as tmp:
         tmp.write_text(text)
+    return Path(path)
+
+
+def copy_file(source: str | Path, path: str | Path) -> Path:
+    """A copy of `source` at `path`, written atomically."""
+    with atomic(path) as tmp:
+        shutil.copyfile(source, tmp)
     return Path(path)
 
 

@@ -130,7 +130,8 @@ def bifurcation(
     checkpoint belongs to one sweep (its inputs' fingerprint, in every file): a folder holding
     one is never reused by other inputs, nor silently by a fresh run of the same inputs;
     `overwrite=True` discards it first. When the sweep is done its checkpoint is marked
-    complete (`resume=True` then returns it without computing). With `signal`, the core also
+    complete (`resume=True` then returns it without computing) and its partial dataset is the
+    dataset returned. With `signal`, the core also
     accumulates per value the time statistics of δ and the mesh force over the record (exact
     moments of the dense output, no samples stored): the variables `delta_mean`,
     `delta_mean_square_dev` (about `delta_centre` = b + W/k̄), `delta_min`, `delta_max` and
@@ -712,15 +713,17 @@ def _manifest(folder: Path) -> dict | None:
         except (OSError, UnicodeDecodeError, json.JSONDecodeError):
             return {}
         return held if isinstance(held, dict) else {}
-    return {} if _chain_files(folder) or (folder / "partial.nc").exists() else None
+    return {} if _chain_files(folder) or (folder / PARTIAL_DATASET).exists() else None
 
 
 def _clear_checkpoint(folder: Path) -> None:
     """Remove a checkpoint's files (and only those: the folder may hold the user's own)."""
-    for f in (*(f for _, _, f in _chain_files(folder)), folder / "partial.nc", folder / "manifest.json"):
+    for f in (*(f for _, _, f in _chain_files(folder)), folder / PARTIAL_DATASET, folder / "manifest.json"):
         f.unlink(missing_ok=True)
 
 
+#: A checkpoint's partial dataset: what the sweep has finished, in one NetCDF file.
+PARTIAL_DATASET = "partial.nc"
 #: Seconds between rewrites of a checkpoint's partial dataset (`partial.nc`): the chains are
 #: written as they finish (what resume needs); the dataset, a whole NetCDF file, is rewritten at
 #: most this often, and always when the sweep ends or is interrupted.
@@ -745,7 +748,7 @@ def _save_checkpoint(folder: Path, key: str, done: dict, dataset=None, force: bo
         return
     now = time.monotonic()
     if force or now - _partial_written.get(folder, -math.inf) >= PARTIAL_EVERY_S:
-        write_netcdf(dataset(), folder / "partial.nc")
+        write_netcdf(dataset(), folder / PARTIAL_DATASET)
         _partial_written[folder] = now
 
 
