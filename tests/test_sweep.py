@@ -307,6 +307,19 @@ def test_speculative_sweep_bit_identical_with_one_or_two_threads(paper):
     assert_same_sweep(one, bifurcation(paper, CP_GRID, threads=2, **kw))
 
 
+def test_speculative_core_call_refuses_inconsistent_lines(paper):
+    run = _core.Run(transient=10, periods=8)
+    opts, coarse = _core.Sweep(run=run, chain_length=2), _core.Sweep(run=run, chain_length=4)
+    y0 = paper.static_state().tolist()
+    lines = [[paper.core] * 4], [[0.96, 0.97, 0.98, 0.99]]
+    with pytest.raises(ValueError, match="kept"):  # 2 segments, 3 entries
+        _core.speculative_points(*lines, y0, opts, coarse, [[None, None, None]])
+    with pytest.raises(ValueError, match="lines"):
+        _core.speculative_points(*lines, y0, opts, coarse, [])
+    got = _core.speculative_points(*lines, y0, opts, coarse, [[None, y0]])  # segment 1 kept
+    assert [len(d["final_state"]) for d in got[0]] == [2, 0]
+
+
 def test_rejected_seams_give_the_serial_chain(paper, monkeypatch):
     """A segment whose seam check fails is recomputed from the true state, and the next seam is
     checked from there: with every seam rejected the speculative sweep is the serial chain."""

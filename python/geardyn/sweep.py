@@ -131,11 +131,11 @@ def bifurcation(
     one is never reused by other inputs, nor silently by a fresh run of the same inputs;
     `overwrite=True` discards it first. When the sweep is done its checkpoint is marked
     complete (`resume=True` then returns it without computing) and its partial dataset is the
-    dataset returned. With `signal`, the core also
-    accumulates per value the time statistics of δ and the mesh force over the record (exact
-    moments of the dense output, no samples stored): the variables `delta_mean`,
-    `delta_mean_square_dev` (about `delta_centre` = b + W/k̄), `delta_min`, `delta_max` and
-    `mesh_force_max` (see geardyn.frequency for what they become).
+    dataset returned. With `signal`, the core also accumulates per value the time statistics
+    of δ and the mesh force over the record (exact moments of the dense output, no samples
+    stored): the variables `delta_mean`, `delta_mean_square_dev` (about `delta_centre` =
+    b + W/k̄), `delta_min`, `delta_max` and `mesh_force_max` (see geardyn.frequency for what they
+    become).
     """
     if not isinstance(system, GearBearingSystem):
         raise TypeError(f"system must be a GearBearingSystem, got {type(system).__name__}")

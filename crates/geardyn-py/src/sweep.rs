@@ -130,7 +130,7 @@ fn sweep_dict<'py>(
 
 /// The form of a sweep's points (models[i] at omegas[i], per line): one Ω per model, at least
 /// one point per line, one form for all.
-fn form_of(models: &[&Vec<Py<PyModel>>], omegas: &[&Vec<f64>]) -> PyResult<Form> {
+fn form_of(models: &[Vec<Py<PyModel>>], omegas: &[Vec<f64>]) -> PyResult<Form> {
     for (m, w) in models.iter().zip(omegas) {
         if m.len() != w.len() || m.is_empty() {
             return Err(to_py(Error::invalid(
@@ -162,7 +162,7 @@ pub fn sweep_points<'py>(
     options: &Sweep,
     initial_states: Option<Vec<Vec<f64>>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let form = form_of(&[&models], &[&omegas])?;
+    let form = form_of(std::slice::from_ref(&models), std::slice::from_ref(&omegas))?;
     let opts = options.fresh();
     let per_chain = initial_states.unwrap_or_default();
     let t0 = std::time::Instant::now();
@@ -226,7 +226,7 @@ pub fn speculative_points<'py>(
             ),
         )));
     }
-    let form = form_of(&models.iter().collect::<Vec<_>>(), &omegas.iter().collect::<Vec<_>>())?;
+    let form = form_of(&models, &omegas)?;
     let (opts, coarse) = (options.fresh(), coarse.fresh());
     let t0 = std::time::Instant::now();
     let lines: Vec<Vec<(&System, f64)>> = models.iter().zip(&omegas).map(|(m, w)| points_of(m, w)).collect();
