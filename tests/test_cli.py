@@ -1,6 +1,8 @@
 """The CLI end to end: files written, --json parseable and consistent, bad input refused."""
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -152,11 +154,76 @@ def test_bifurcation_command_and_resume(tmp_path):
     first = read_netcdf(tmp_path / "bifurcation_dtvms.nc")
     from unittest import mock
 
-    with mock.patch("geardyn.sweep._core.sweep_points", side_effect=AssertionError("recomputed")):
+    recomputed = AssertionError("recomputed")
+    with (
+        mock.patch("geardyn.sweep._core.sweep_points", side_effect=recomputed),
+        mock.patch("geardyn.sweep._core.speculative_points", side_effect=recomputed),
+    ):
         r = runner.invoke(app, [*args, "--resume"])  # everything is done: resume recomputes nothing
     assert r.exit_code == 0, r.output
     again = read_netcdf(tmp_path / "bifurcation_dtvms.nc")
     np.testing.assert_array_equal(first.section_delta.values, again.section_delta.values)
+
+
+def test_bifurcation_job_writes_its_dataset_once(tmp_path, netcdf_writes):
+    """The completed sweep's checkpoint holds the dataset it returns (its partial dataset, written
+    as the sweep ends): the job's bifurcation_<model>.nc is a copy of it, not a second write."""
+    from geardyn import config, jobs
+
+    grid = np.linspace(0.96, 0.98, 4)
+    conf = config.resolve("chen2026", None, None)
+    jobs.bifurcation(conf, tmp_path, grid, transient=10, record=8, lyapunov_periods=0, threads=1)
+    assert netcdf_writes == ["partial.nc"]
+    a = read_netcdf(tmp_path / "bifurcation_dtvms.nc")
+    b = read_netcdf(tmp_path / "checkpoint_dtvms" / "partial.nc")
+    assert a.identical(b) and a.motion.size == 4
+
+
+def test_bifurcation_imports_its_writers_while_the_core_computes(tmp_path):
+    """xarray (with the dask modules it looks up), the NetCDF engine and matplotlib take about a
+    second to import: the bifurcation job loads them on a background thread while its sweep
+    computes (the jobs module itself does not import matplotlib), so they are loaded by the time
+    the core call returns, without the main thread having imported them."""
+    script = f"""
+import json, sys, threading
+import numpy as np
+from geardyn import _core, config, jobs
+
+MODULES = ("xarray", "h5netcdf", "matplotlib.pyplot")
+seen = {{"at_import": [m for m in MODULES if m in sys.modules]}}
+real = _core.speculative_points
+
+def spy(*args, **kwargs):
+    out = real(*args, **kwargs)
+    for t in threading.enumerate():  # the main thread's own imports come only after this call
+        if t is not threading.current_thread():
+            t.join()
+    seen["after_core"] = [m for m in MODULES if m in sys.modules]
+    return out
+
+_core.speculative_points = spy
+grid = np.linspace(0.96, 0.98, 4)
+conf = config.resolve("chen2026", None, None)
+jobs.bifurcation(conf, {str(tmp_path)!r}, grid, transient=10, record=8, lyapunov_periods=0, threads=1)
+print(json.dumps(seen))
+"""
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    seen = json.loads(r.stdout.splitlines()[-1])
+    assert seen == {"at_import": [], "after_core": ["xarray", "h5netcdf", "matplotlib.pyplot"]}
+
+
+def test_the_console_entry_leaves_its_objects_to_the_os():
+    """`geardyn` ends with main(): what is left is frozen out of the garbage collector, so the
+    interpreter's final collections (0.2 s over xarray's, dask's and matplotlib's objects) do
+    not hold every run."""
+    script = (
+        "import gc; from geardyn.cli import main; "
+        "code = main(['--version']); print(code, gc.get_freeze_count())"
+    )
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60)
+    code, frozen = r.stdout.split()[-2:]
+    assert r.returncode == 0 and code == "0" and int(frozen) > 0, r.stdout + r.stderr
 
 
 def test_bifurcation_bad_range():
