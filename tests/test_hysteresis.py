@@ -108,17 +108,3 @@ def test_one_direction_is_refused():
     ds = sweep_dataset([0.9], [p1(A)], [p1(A)]).sel(direction=["up"])
     with pytest.raises(ValueError, match="both directions"):
         hysteresis_bands(ds)
-
-
-def test_a_decimal_grid_holds_its_decimals():
-    """'0.6:1.0:41' is 0.60, 0.61, …, 1.00 as written (linspace alone gives 0.6599999999999999,
-    which then shows in every JSON and CSV), within 1e-15 of linspace; the ends are kept exactly,
-    also when they are not short decimals; a single value is the start."""
-    from geardyn.analysis import decimal_linspace, parse_range
-
-    grid = parse_range("0.6:1.0:41")
-    assert [repr(float(v)) for v in grid[5:8]] == ["0.65", "0.66", "0.67"]
-    np.testing.assert_allclose(grid, np.linspace(0.6, 1.0, 41), rtol=1e-15, atol=0)
-    a = 0.1234567890123456789
-    assert decimal_linspace(a, 0.2, 3)[0] == a and decimal_linspace(a, 0.2, 3)[-1] == 0.2
-    assert decimal_linspace(0.3, 0.9, 1).tolist() == [0.3]

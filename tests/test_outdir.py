@@ -230,3 +230,23 @@ def test_disengagement_writes_its_result_to_out(tmp_path):
     r = geardyn("disengagement", "--periods", "4", "--transient", "4", "--out", str(a_file))
     assert r.returncode == 2 and f"cannot write to {a_file}: it (or a folder above it) is a file" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_an_interrupted_write_stays_an_interrupt(tmp_path):
+    """Ctrl-C inside a writer that fails again while it unwinds (np.savez's zipfile: "can't close
+    the ZIP file while there is an open writing handle") is a KeyboardInterrupt for the caller
+    (the CLI's exit 130), not that second error; the half-written file is gone and the target
+    untouched."""
+    import zipfile
+
+    from geardyn.outdir import atomic
+
+    target = tmp_path / "chain.npz"
+    with pytest.raises(KeyboardInterrupt), atomic(target) as tmp:
+        with zipfile.ZipFile(tmp, "w") as z:
+            handle = z.open("a", "w")  # open when the interrupt comes, as inside np.savez
+            handle.write(b"x")
+            raise KeyboardInterrupt
+    assert not target.exists() and list(tmp_path.iterdir()) == []
+    with pytest.raises(ValueError, match="plain"), atomic(target):
+        raise ValueError("plain")  # any other failure stays what it is

@@ -160,17 +160,6 @@ def format_intervals(runs: list[Interval]) -> str:
     return "\n".join(str(r) for r in runs)
 
 
-def decimal_linspace(a: float, b: float, count: int) -> np.ndarray:
-    """numpy.linspace(a, b, count) with each value rounded to 15 significant digits: a grid given
-    in decimals (0.6:1.0:41) holds 0.66, not 0.6599999999999999 (the rounding moves a value by
-    < 1e-15 relative, far below any tolerance; the ends stay a and b exactly)."""
-    values = np.array([float(f"{v:.15g}") for v in np.linspace(a, b, count)])
-    values[0] = a
-    if count > 1:
-        values[-1] = b
-    return values
-
-
 def parse_range(text: str) -> np.ndarray:
     """'start:stop:count' (inclusive, like numpy.linspace) or a comma-separated list."""
     try:
@@ -179,7 +168,7 @@ def parse_range(text: str) -> np.ndarray:
             count = int(n)
             if count < 1:
                 raise ValueError
-            return decimal_linspace(float(a), float(b), count)
+            return np.linspace(float(a), float(b), count)
         return np.array([float(v) for v in text.split(",")])
     except ValueError:
         raise ValueError(f"expected start:stop:count or a comma-separated list, got {text!r}") from None

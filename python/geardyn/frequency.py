@@ -25,13 +25,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from geardyn.analysis import (
-    HysteresisBand,
-    decimal_linspace,
-    hysteresis_bands,
-    hysteresis_mask,
-    parse_range,
-)
+from geardyn.analysis import HysteresisBand, hysteresis_bands, hysteresis_mask, parse_range
 from geardyn.iso6336 import IsoAccuracy, dynamic_factor
 from geardyn.options import FREQUENCY_DEFAULTS
 from geardyn.system import GearBearingSystem
@@ -161,7 +155,7 @@ def refine_edges(
         if not (np.isfinite(a) and np.isfinite(b)):
             return bracket
         fine = _fine_mask(system, ds, x, a, b, points, sweep)
-        values = decimal_linspace(a, b, points + 2)
+        values = np.concatenate([[a], np.linspace(a, b, points + 2)[1:-1], [b]])
         mask = np.concatenate([[not inside_above], fine, [inside_above]])
         if inside_above:  # from b down while inside the band
             k = len(mask) - 1
@@ -186,7 +180,7 @@ def _fine_mask(system, ds, x, a: float, b: float, points: int, sweep: dict) -> n
 
     from geardyn.sweep import bifurcation
 
-    fine = decimal_linspace(a, b, points + 2)[1:-1]
+    fine = np.linspace(a, b, points + 2)[1:-1]
     start = {"up": int(np.argmin(np.abs(x - a))), "down": int(np.argmin(np.abs(x - b)))}
     runs = [
         bifurcation(

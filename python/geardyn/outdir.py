@@ -83,8 +83,24 @@ def atomic(path: str | Path) -> Iterator[Path]:
         finally:
             os.close(fd)
         os.replace(tmp, path)
+    except Exception as exc:
+        # A writer interrupted by Ctrl-C can fail again while it unwinds (zipfile: "can't close
+        # the ZIP file while there is an open writing handle"): that is still the interrupt.
+        if _raised_while_interrupted(exc):
+            raise KeyboardInterrupt from exc
+        raise
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def _raised_while_interrupted(exc: BaseException) -> bool:
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__context__
+    return False
 
 
 def write_text(path: str | Path, text: str) -> Path:
