@@ -324,3 +324,20 @@ def test_damage_goes_through_the_damage_models(healthy):
     assert ds.attrs["revolution_period"] == z1(healthy)
     with pytest.raises(ValueError, match="not both"):
         healthy.with_(damage=[crack], tooth_scale=[1.0])
+
+
+def test_a_sweep_of_a_weak_tooth_names_its_revolution_periods(weak, healthy):
+    """A sweep's motion names say what its P-n counts, as a single run's do: revolutions when
+    the teeth differ (the section once per revolution), mesh periods when they are alike; the
+    diagram colours P-1 (revolution) as P-1."""
+    from geardyn.plots import _class_colors
+    from geardyn.sweep import bifurcation
+
+    grid = [OMEGA - 0.005, OMEGA]
+    kw = dict(transient=40 * z1(weak), record=8 * z1(weak), lyapunov_periods=0, chain_length=2)
+    ds = bifurcation(weak, grid, **kw)
+    single = gd.simulate(weak, omega=OMEGA, transient=kw["transient"], periods=kw["record"])
+    assert ds.motion.values[0, -1] == single.attrs["motion"] == "P-1 (revolution)"
+    assert ds.attrs["revolution_period"] == z1(weak)
+    assert bifurcation(healthy, grid, **kw).motion.values[0, -1] == "P-1"
+    assert _class_colors(["P-1 (revolution)"])["P-1 (revolution)"] == _class_colors(["P-1"])["P-1"]

@@ -365,7 +365,8 @@ def _class_colors(names):
         "unresolved": "#7f7f7f",
     }
     extra = iter(["#bcbd22", "#aec7e8", "#98df8a", "#c5b0d5", "#c49c94", "#f7b6d2", "#dbdb8d"])
-    return {n: fixed.get(n) or next(extra, "#000000") for n in names}
+    # "P-1 (revolution)" (teeth that differ) takes the colour of P-1
+    return {n: fixed.get(n.split(" (")[0]) or next(extra, "#000000") for n in names}
 
 
 SECTION_AXIS = {  # (section, variable) → (y label, scale to the plotted unit)

@@ -50,6 +50,7 @@ from geardyn.options import (
     check_omegas,
     motion_name,
     plain,
+    section_unit,
     solver,
 )
 from geardyn.outdir import atomic, fingerprint, in_use_error, write_text
@@ -202,7 +203,7 @@ def bifurcation(
     t0 = time.perf_counter()
 
     def partial():
-        return _dataset(done, systems[0], omegas, pname, pvalues, n, options)
+        return _dataset(done, systems, omegas, pname, pvalues, n, options)
 
     preload(DATASET_MODULES)  # imported while the core computes, not after it
     try:
@@ -271,7 +272,7 @@ def bifurcation(
             with contextlib.suppress(Exception):
                 _save_checkpoint(Path(checkpoint), key, done, partial, force=True)
         raise
-    ds = _dataset(done, systems[0], omegas, pname, pvalues, n, options)
+    ds = _dataset(done, systems, omegas, pname, pvalues, n, options)
     ds.attrs["wall_time_s"] = time.perf_counter() - t0
     ds.attrs["threads"] = threads
     if checkpoint is not None:
@@ -522,11 +523,14 @@ def _assemble(chains: dict[int, dict], n: int, length: int, width: int, n_state:
     return out
 
 
-def _dataset(done, system, omegas, pname, pvalues, n, options):
+def _dataset(done, systems, omegas, pname, pvalues, n, options):
+    """The sweep's dataset from its finished chains; `systems` those of the values (the first
+    gives the scales and the provenance)."""
     import xarray as xr
 
     from geardyn.io import provenance
 
+    system = systems[0]
     names = STATE_NAMES[system.form]
     width = 2 + len(names)
     bc, wn = system.scale_length, system.natural_frequency
@@ -544,6 +548,15 @@ def _dataset(done, system, omegas, pname, pvalues, n, options):
 
     sec = stack("section")
     codes = stack("motion_code")
+    # a P-n of a stroboscopic section counts section periods: revolutions when the teeth differ
+    units = np.array(
+        [
+            section_unit(options["run"]["strobe_every"] or s.revolution_period, s.revolution_period)
+            if options["section"] == "stroboscopic"
+            else ""
+            for s in systems
+        ]
+    )
     dims = ("direction", "value")
     data = {
         "section_delta": (
@@ -568,7 +581,7 @@ def _dataset(done, system, omegas, pname, pvalues, n, options):
         ),
         "line_fraction": (dims, stack("line_fraction"), {"units": "1"}),
         "motion_code": (dims, codes, {"flag_meanings": MOTION_FLAGS}),
-        "motion": (dims, np.vectorize(motion_name, otypes=[object])(codes).astype(str)),
+        "motion": (dims, np.vectorize(motion_name, otypes=[object])(codes, units[None, :]).astype(str)),
         "settled": (
             dims,
             stack("settled"),
@@ -611,6 +624,7 @@ def _dataset(done, system, omegas, pname, pvalues, n, options):
             "stiffness_scale": system.stiffness_scale_source,
             "rpm_per_omega": float(system.rpm(1.0)),
             "half_backlash_m": system.half_backlash,
+            "revolution_period": system.revolution_period,  # of the first value
             "completed_chains": json.dumps({d: sorted(c) for d, c in done.items()}),
         }
     )
