@@ -53,6 +53,7 @@ from geardyn.options import (
     check_omegas,
     motion_name,
     plain,
+    section_unit,
     solver,
 )
 from geardyn.outdir import fingerprint, in_use_error, lock_store
@@ -443,6 +444,8 @@ def _attrs(plan: MapPlan) -> dict:
             "warmup": options["warmup"],
             "continuation": int(options["continuation"]),
             "max_min_delta": "over the stroboscopic section points of each point",
+            # the axes are scalar fields: the teeth, hence the revolution, are the same everywhere
+            "revolution_period": system.revolution_period,
         }
     )
     if plan.omega is not None:
@@ -556,16 +559,24 @@ class _ZarrSink:
         self.marker[chunk] = result["wall_time_s"]
 
 
+def map_motion_name(ds, code) -> str:
+    """The name of a motion code of map `ds`: a P-n counts revolutions when the teeth differ
+    (the section is once per revolution, as in a single run)."""
+    r = int(ds.attrs.get("revolution_period", 1))
+    return motion_name(code, section_unit(r, r))
+
+
 def _with_motion(ds):
-    """Add `motion` ("P-n", "quasi-periodic", "chaotic", "unresolved"; "" where not computed)."""
+    """Add `motion` ("P-n", "P-n (revolution)", "quasi-periodic", "chaotic", "unresolved"; ""
+    where not computed)."""
     import xarray as xr
 
     def names(code, computed):
-        out = np.vectorize(motion_name, otypes=[object])(code).astype("U14")
+        out = np.vectorize(lambda c: map_motion_name(ds, c), otypes=[object])(code).astype("U24")
         return np.where(computed, out, "")
 
     motion = xr.apply_ufunc(
-        names, ds.motion_code, ds.computed, dask="parallelized", output_dtypes=[np.dtype("U14")]
+        names, ds.motion_code, ds.computed, dask="parallelized", output_dtypes=[np.dtype("U24")]
     )
     return ds.assign(motion=motion.assign_attrs(long_name="motion class"))
 
@@ -831,7 +842,7 @@ def _axis_label(name: str) -> str:
 
 def _class_order(name: str) -> tuple:
     if name.startswith("P-"):
-        return (0, int(name[2:]))
+        return (0, int(name[2:].split(" ")[0]))
     return (1, ["quasi-periodic", "chaotic", "aperiodic", "unresolved", "failed", "not computed"].index(name))
 
 
@@ -863,9 +874,8 @@ def plot_parameter_map(ds, x: str = "omega", y: str = "mu", mark_y: float | None
     xv, yv = sub[x].values, sub[y].values
     codes, computed = sub.motion_code.values, sub.computed.values
     failed = sub.failed.values
-    names = np.where(
-        ~computed, "not computed", np.where(failed, "failed", np.vectorize(motion_name)(codes))
-    ).astype(object)
+    motion = np.vectorize(lambda c: map_motion_name(ds, c))(codes)
+    names = np.where(~computed, "not computed", np.where(failed, "failed", motion)).astype(object)
     classes = sorted(set(names.ravel()), key=_class_order)
     colors = _class_colors(classes)
     colors.update({"not computed": "#ffffff", "failed": "#000000"})
