@@ -465,25 +465,7 @@ impl<const N: usize> Stepper<N> for Dop853<N> {
         self.dense_done = true;
     }
 
-    #[inline]
-    fn t(&self) -> f64 {
-        self.t
-    }
-
-    #[inline]
-    fn y(&self) -> &[f64; N] {
-        &self.y
-    }
-
-    #[inline]
-    fn t_prev(&self) -> f64 {
-        self.seg.t0()
-    }
-
-    #[inline]
-    fn segment(&self) -> &DenseSegment<N> {
-        &self.seg
-    }
+    stepper_accessors!();
 
     fn truncate(&mut self, t_cut: f64) -> Result<()> {
         if !self.dense_done && t_cut != self.seg.t0() && t_cut != self.t {
@@ -493,15 +475,6 @@ impl<const N: usize> Stepper<N> for Dop853<N> {
             ));
         }
         cut_step(&self.seg, t_cut, &mut self.t, &mut self.y, &mut self.status)
-    }
-
-    #[inline]
-    fn stats(&self) -> Stats {
-        self.stats
-    }
-
-    fn reset_stats(&mut self) {
-        self.stats = Stats::default();
     }
 }
 

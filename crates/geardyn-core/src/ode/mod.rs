@@ -54,6 +54,41 @@
 
 #![allow(clippy::needless_range_loop)] // fixed-size arrays, several operands per index
 
+/// The `Stepper` methods that only read a stepper's state, for steppers with fields `t`, `y`,
+/// `seg` (the last step's interpolant) and `stats`.
+macro_rules! stepper_accessors {
+    () => {
+        #[inline]
+        fn t(&self) -> f64 {
+            self.t
+        }
+
+        #[inline]
+        fn y(&self) -> &[f64; N] {
+            &self.y
+        }
+
+        #[inline]
+        fn t_prev(&self) -> f64 {
+            self.seg.t0()
+        }
+
+        #[inline]
+        fn segment(&self) -> &DenseSegment<N> {
+            &self.seg
+        }
+
+        #[inline]
+        fn stats(&self) -> Stats {
+            self.stats
+        }
+
+        fn reset_stats(&mut self) {
+            self.stats = Stats::default();
+        }
+    };
+}
+
 mod adaptive;
 pub mod dense;
 pub mod dop853;

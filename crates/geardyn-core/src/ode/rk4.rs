@@ -201,37 +201,10 @@ impl<const N: usize> Stepper<N> for Rk4<N> {
         Ok(())
     }
 
-    #[inline]
-    fn t(&self) -> f64 {
-        self.t
-    }
-
-    #[inline]
-    fn y(&self) -> &[f64; N] {
-        &self.y
-    }
-
-    #[inline]
-    fn t_prev(&self) -> f64 {
-        self.seg.t0()
-    }
-
-    #[inline]
-    fn segment(&self) -> &DenseSegment<N> {
-        &self.seg
-    }
+    stepper_accessors!();
 
     fn truncate(&mut self, t_cut: f64) -> Result<()> {
         cut_step(&self.seg, t_cut, &mut self.t, &mut self.y, &mut self.status)
-    }
-
-    #[inline]
-    fn stats(&self) -> Stats {
-        self.stats
-    }
-
-    fn reset_stats(&mut self) {
-        self.stats = Stats::default();
     }
 }
 
