@@ -31,7 +31,9 @@ import time
 import warnings
 import zipfile
 from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -205,6 +207,7 @@ def bifurcation(
     def partial():
         return _dataset(done, systems, omegas, pname, pvalues, n, options)
 
+    work = _Work(models, omegas, y0, directions, n, n_chains, done, checkpoint, key, progress, total, partial)
     preload(DATASET_MODULES)  # imported while the core computes, not after it
     try:
         if speculative:
@@ -217,39 +220,10 @@ def bifurcation(
                 warmup=0,
                 threads=threads,
             )
-            _run_speculative(
-                models,
-                omegas,
-                y0,
-                (core_options, coarse),
-                directions,
-                n,
-                n_chains,
-                done,
-                checkpoint,
-                key,
-                progress,
-                total,
-                partial,
-            )
+            _run_speculative(work, (core_options, coarse))
             directions = []  # done
         elif chained:
-            _run_unbroken(
-                models,
-                omegas,
-                y0,
-                core_options,
-                directions,
-                n,
-                n_chains,
-                done,
-                threads,
-                checkpoint,
-                key,
-                progress,
-                total,
-                partial,
-            )
+            _run_unbroken(work, core_options)
             directions = []  # done
         batch = 4 * threads  # chains per core call: progress and checkpoints between calls, a barrier each
         for d, (m_d, w_d) in _ordered(models, omegas, directions, n).items():
@@ -260,10 +234,7 @@ def bifurcation(
                 for c0, c1 in _runs(group):
                     raw = _core.sweep_points(m_d, w_d, y0.tolist(), core_options.with_(chains=(c0, c1)))
                     _split_chains(raw, range(c0, c1), chain_length, n, done[d])
-                if checkpoint is not None:
-                    _save_checkpoint(Path(checkpoint), key, done, partial)
-                if progress is not None:
-                    progress(sum(len(v) for v in done.values()), total)
+                work.saved()
     except KeyboardInterrupt:  # the chains finished so far, and their dataset, are kept
         if checkpoint is not None:
             # the chains (what resume reads) are on disk already; the dataset is a convenience,
@@ -281,37 +252,50 @@ def bifurcation(
     return ds
 
 
-def _run_unbroken(
-    models,
-    omegas,
-    y0,
-    options,
-    directions,
-    n,
-    n_segments,
-    done,
-    threads,
-    checkpoint,
-    key,
-    progress,
-    total,
-    dataset,
-) -> None:
+@dataclass
+class _Work:
+    """What every way of running a sweep's chains shares: the points (`models`, `omegas`, each
+    direction's in sweep order from `lists`), the start `y0`, the finished chains `done` per
+    direction, and where they go (the checkpoint folder and its fingerprint `key`, the
+    `progress` callback over `total` chains, the partial `dataset`)."""
+
+    models: list
+    omegas: np.ndarray
+    y0: np.ndarray
+    directions: list[str]
+    n: int
+    n_chains: int
+    done: dict
+    checkpoint: str | Path | None
+    key: str
+    progress: Callable[[int, int], None] | None
+    total: int
+    dataset: Callable[[], Any]
+
+    def lists(self) -> dict:
+        return _ordered(self.models, self.omegas, self.directions, self.n)
+
+    def saved(self, with_dataset: bool = True) -> None:
+        """Checkpoint the finished chains (and the partial dataset, throttled), report progress."""
+        if self.checkpoint is not None:
+            dataset = self.dataset if with_dataset else None
+            _save_checkpoint(Path(self.checkpoint), self.key, self.done, dataset)
+        if self.progress is not None:
+            self.progress(sum(len(v) for v in self.done.values()), self.total)
+
+
+def _run_unbroken(w: _Work, options) -> None:
     """Each direction one chain with continuation, cut into segments: per core call, segment k
     of every direction (one chain each, started from the state where segment k − 1 ended)."""
-    seg = options.chain_length
-    lists = _ordered(models, omegas, directions, n)
-    state = {d: y0.tolist() for d in directions}
-    for k in range(n_segments):
-        todo = {d: state[d] for d in directions if k not in done[d]}
+    seg, lists, done = options.chain_length, w.lists(), w.done
+    state = {d: w.y0.tolist() for d in w.directions}
+    for k in range(w.n_chains):
+        todo = {d: state[d] for d in w.directions if k not in done[d]}
         if todo:
-            _segment_from(lists, y0, options, k, seg, n, todo, done)
-            if checkpoint is not None:
-                _save_checkpoint(Path(checkpoint), key, done, dataset)
-        for d in directions:  # the next segment starts from the last final state (y0 after a failure)
-            state[d] = _end(done[d][k], y0)
-        if progress is not None:
-            progress(sum(len(v) for v in done.values()), total)
+            _segment_from(lists, w.y0, options, k, seg, w.n, todo, done)
+        for d in w.directions:  # the next segment starts from the last final state (y0 after a failure)
+            state[d] = _end(done[d][k], w.y0)
+        w.saved(with_dataset=bool(todo))
 
 
 #: Segments a speculative sweep is cut into (at least SEGMENT_MIN values each): enough for
@@ -360,9 +344,7 @@ def same_attractor(a: dict, b: dict, tol: float) -> bool:
 SECTION_COLUMNS = 2
 
 
-def _run_speculative(
-    models, omegas, y0, options, directions, n, n_segments, done, checkpoint, key, progress, total, dataset
-) -> None:
+def _run_speculative(w: _Work, options) -> None:
     """Each direction one continuation chain, computed in parallel: every segment starts
     speculatively (from the coarse continuation's state before it), and each seam is checked by
     continuing from the previous segment's final state to the segment's first value, all in one
@@ -372,9 +354,8 @@ def _run_speculative(
     recomputed from the true state (serial only where attractors really change). Only verified
     segments are checkpointed. `options`: (the sweep's, the coarse chain's)."""
     options, coarse = options
-    seg = options.chain_length
-    tol = options.classify.period_tol
-    lists = _ordered(models, omegas, directions, n)
+    seg, tol = options.chain_length, options.classify.period_tol
+    lists, done, y0, n, directions, n_segments = w.lists(), w.done, w.y0, w.n, w.directions, w.n_chains
     todo = {d: [k for k in range(n_segments) if k not in done[d]] for d in directions}
     spec: dict[str, dict[int, dict]] = {d: {} for d in directions}
     checks: dict[tuple[str, int], dict] = {}
@@ -424,10 +405,7 @@ def _run_speculative(
                         [(d, k + 1) for d in redo if k + 1 not in done[d]], lambda d, kk: final(d, kk - 1)
                     )
                 )
-        if checkpoint is not None:  # the partial dataset only after a recomputation took time
-            _save_checkpoint(Path(checkpoint), key, done, dataset if redo else None)
-        if progress is not None:
-            progress(sum(len(v) for v in done.values()), total)
+        w.saved(with_dataset=bool(redo))  # the partial dataset only after a recomputation took time
 
 
 #: Mesh periods per value of the coarse continuation that starts the segments of a speculative
