@@ -241,13 +241,13 @@ def bifurcation(
             # and the interrupt may have broken a half-done import it needs: then it stays as
             # last written, and the interrupt, not that failure, is what the caller sees
             with contextlib.suppress(Exception):
-                _save_checkpoint(Path(checkpoint), key, done, partial, force=True)
+                _save_checkpoint(Path(checkpoint), key, done, partial)
         raise
     ds = _dataset(done, systems, omegas, pname, pvalues, n, options)
     ds.attrs["wall_time_s"] = time.perf_counter() - t0
     ds.attrs["threads"] = threads
     if checkpoint is not None:
-        _save_checkpoint(Path(checkpoint), key, done, lambda: ds, force=True)
+        _save_checkpoint(Path(checkpoint), key, done, lambda: ds)
     _finish_checkpoint(checkpoint, key)
     return ds
 
@@ -271,15 +271,21 @@ class _Work:
     progress: Callable[[int, int], None] | None
     total: int
     dataset: Callable[[], Any]
+    #: When the partial dataset was last written (time.monotonic()).
+    dataset_written: float = -math.inf
 
     def lists(self) -> dict:
         return _ordered(self.models, self.omegas, self.directions, self.n)
 
     def saved(self, with_dataset: bool = True) -> None:
-        """Checkpoint the finished chains (and the partial dataset, throttled), report progress."""
+        """Checkpoint the finished chains (and the partial dataset, at most every PARTIAL_EVERY_S),
+        report progress."""
         if self.checkpoint is not None:
-            dataset = self.dataset if with_dataset else None
-            _save_checkpoint(Path(self.checkpoint), self.key, self.done, dataset)
+            now = time.monotonic()
+            due = with_dataset and now - self.dataset_written >= PARTIAL_EVERY_S
+            _save_checkpoint(Path(self.checkpoint), self.key, self.done, self.dataset if due else None)
+            if due:
+                self.dataset_written = now
         if self.progress is not None:
             self.progress(sum(len(v) for v in self.done.values()), self.total)
 
@@ -721,12 +727,11 @@ PARTIAL_DATASET = "partial.nc"
 #: written as they finish (what resume needs); the dataset, a whole NetCDF file, is rewritten at
 #: most this often, and always when the sweep ends or is interrupted.
 PARTIAL_EVERY_S = 5.0
-_partial_written: dict[Path, float] = {}
 
 
-def _save_checkpoint(folder: Path, key: str, done: dict, dataset=None, force: bool = False) -> None:
+def _save_checkpoint(folder: Path, key: str, done: dict, dataset=None) -> None:
     """Every finished chain as it came from the core (exact), stamped with the sweep's
-    fingerprint, plus the partial dataset (`dataset()` unless None, see PARTIAL_EVERY_S)."""
+    fingerprint, plus the partial dataset `dataset()` unless None (`_Work.saved` throttles it)."""
     from geardyn.io import write_netcdf
 
     for d, chains in done.items():
@@ -737,12 +742,8 @@ def _save_checkpoint(folder: Path, key: str, done: dict, dataset=None, force: bo
             with atomic(folder / f"{d}_{c:05d}.npz") as tmp:
                 np.savez(tmp, fingerprint=np.array(key), **arrays)
             ch[_STORED] = True
-    if dataset is None:
-        return
-    now = time.monotonic()
-    if force or now - _partial_written.get(folder, -math.inf) >= PARTIAL_EVERY_S:
+    if dataset is not None:
         write_netcdf(dataset(), folder / PARTIAL_DATASET)
-        _partial_written[folder] = now
 
 
 def _load_chains(folder: Path, key: str, directions: list[str]) -> dict:
