@@ -94,6 +94,7 @@ BAD = [
     ["bifurcation", "--omega", "1:0:x"],
     ["bifurcation", "--section", "sideways"],
     ["bifurcation", "--direction", "sideways"],
+    ["bifurcation", "--method", "rk5"],
     ["bifurcation", "--omega", "0.95,0.96", "--record", "2"],
     ["orbit", "--period", "0"],
     ["orbit", "--omega", "-1"],

@@ -165,6 +165,20 @@ def test_bifurcation_command_and_resume(tmp_path):
     np.testing.assert_array_equal(first.section_delta.values, again.section_delta.values)
 
 
+def test_bifurcation_takes_the_method_and_records_it(tmp_path):
+    """`--method dopri5` (e.g. to reproduce results made before DOP853 became the default): the
+    sweep runs with it and its dataset says so; the default is the core's."""
+    from geardyn.options import DEFAULT_METHOD
+
+    base = ["bifurcation", "--omega", "0.9,0.91", "--transient", "20", "--record", "8", "--lyapunov", "0"]
+    for given, expected in ((["--method", "dopri5"], "dopri5"), ([], DEFAULT_METHOD)):
+        out = tmp_path / expected
+        r = runner.invoke(app, [*base, *given, "--out", str(out), "--json"])
+        assert r.exit_code == 0, r.output
+        options = json.loads(read_netcdf(out / "bifurcation_dtvms.nc").attrs["parameters_json"])
+        assert options["run"]["solver"]["method"] == expected
+
+
 def test_bifurcation_job_writes_its_dataset_once(tmp_path, netcdf_writes):
     """The completed sweep's checkpoint holds the dataset it returns (its partial dataset, written
     as the sweep ends): the job's bifurcation_<model>.nc is a copy of it, not a second write."""

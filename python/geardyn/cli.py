@@ -205,6 +205,14 @@ StiffnessOpt = Annotated[
 ]
 Omega = Annotated[float, typer.Option("--omega", help="dimensionless mesh frequency Ω = ω_h/ω_n")]
 Rtol = Annotated[float, typer.Option("--rtol", help="relative tolerance (dimensionless states)")]
+MethodOpt = Annotated[
+    str,
+    typer.Option(
+        "--method",
+        help="dop853 | dopri5 (event-driven Dormand–Prince 8th / 5th order) | rk4 (the paper's, "
+        "blind to events) | rk4-events",
+    ),
+]
 
 
 @app.command()
@@ -223,13 +231,7 @@ def response(
         ),
     ] = None,
     samples: Annotated[int, typer.Option("--samples", help="samples per mesh period")] = 128,
-    method: Annotated[
-        str,
-        typer.Option(
-            help="dop853 | dopri5 (event-driven Dormand–Prince 8th / 5th order) | rk4 (the paper's, "
-            "blind to events) | rk4-events"
-        ),
-    ] = DEFAULT_METHOD,
+    method: MethodOpt = DEFAULT_METHOD,
     rtol: Rtol = 1e-8,
     out: Out = Path("out/response"),
     as_json: Json = False,
@@ -386,6 +388,7 @@ def bifurcation(
             help="periods of the Lyapunov estimate for aperiodic values (0: none; they stay 'aperiodic')",
         ),
     ] = CLASSIFICATION["lyapunov_periods"],
+    method: MethodOpt = DEFAULT_METHOD,
     rtol: Rtol = 1e-8,
     threads: Threads = None,
     resume: Resume = False,
@@ -420,6 +423,7 @@ def bifurcation(
         direction=direction,
         transient=transient,
         record=record,
+        method=method,
         rtol=rtol,
         lyapunov_periods=lyapunov,
         resume=resume,

@@ -385,6 +385,7 @@ def bifurcation(
     threads: int | None = None,
     progress=None,
     speculative: bool = True,
+    method: str = DEFAULT_METHOD,
 ) -> dict:
     """Bifurcation job: one sweep per stiffness model, data written as it goes (checkpoint),
     the diagram (models overlaid when several), the interval table. `resume` continues the
@@ -409,6 +410,7 @@ def bifurcation(
             record=record,
             section=section,
             direction=direction,
+            method=method,
             rtol=rtol,
             atol=rtol * 1e-2,
             lyapunov_periods=lyapunov_periods,
