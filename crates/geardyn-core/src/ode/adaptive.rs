@@ -10,6 +10,57 @@ use crate::error::{Error, Failure, Result};
 /// codes do with their end point), instead of leaving a sliver step.
 pub(crate) const LANDING_STRETCH: f64 = 1.01;
 
+/// A step-size proposal as given by the caller: finite and > 0.
+pub(crate) fn proposal(h: f64) -> Result<f64> {
+    if h.is_finite() && h > 0.0 {
+        Ok(h)
+    } else {
+        Err(Error::invalid("h", format!("must be finite and > 0, got {h}")))
+    }
+}
+
+/// The attempt of proposed size `h` from `t`: it ends at `t_new`, exactly on `t_limit` when it
+/// would reach within 1 % of it (`landing`); `hs = t_new − t` is the step actually taken, with
+/// which θ(t_new) = 1 exactly in the dense output.
+#[derive(Clone, Copy)]
+pub(crate) struct Attempt {
+    pub t_new: f64,
+    pub hs: f64,
+    pub landing: bool,
+}
+
+impl Attempt {
+    #[inline]
+    pub fn new(t: f64, h: f64, t_limit: f64) -> Self {
+        let landing = t + LANDING_STRETCH * h >= t_limit;
+        let t_new = if landing { t_limit } else { t + h };
+        Self { t_new, hs: t_new - t, landing }
+    }
+
+    /// Shorter than the floor (a step shortened to land is exempt: the caller chose its length).
+    #[inline]
+    pub fn too_short(&self, h_floor: f64) -> bool {
+        !self.landing && (self.hs <= 0.0 || self.hs < h_floor)
+    }
+
+    /// The proposal after this attempt was accepted, from the controller's factor `inv_fac`
+    /// (h_new / hs), and whether the step was clipped to land. A step shortened to land says
+    /// little about the natural step size: the proposal it was cut from is kept (if the short
+    /// step suggests more, fine). Right after a rejection the step does not grow.
+    #[inline]
+    pub fn next_proposal(&self, h: f64, inv_fac: f64, last_rejected: bool) -> (f64, bool) {
+        let clipped = self.landing && self.hs < h;
+        let mut h_new = self.hs * inv_fac;
+        if clipped {
+            h_new = h_new.max(h);
+        }
+        if last_rejected {
+            h_new = h_new.min(if clipped { h } else { self.hs });
+        }
+        (h_new, clipped)
+    }
+}
+
 /// Hairer's `hinit` for a method of order `order`: a step whose explicit-Euler error estimate
 /// is ~0.01 in the error norm, refined by a second-derivative estimate from one extra RHS
 /// evaluation (counted in `stats`).

@@ -17,7 +17,7 @@
 #![allow(clippy::needless_range_loop)] // fixed-size arrays, several operands per index
 
 use super::{
-    adaptive::{self, LANDING_STRETCH},
+    adaptive::{self, Attempt},
     bad_limit, check_dim, cut_step, fastmath, pairwise_sum, DenseSegment, Limits, OdeSystem, Stats, Status,
     Stepper, Tolerances,
 };
@@ -325,10 +325,7 @@ impl<const N: usize> Dop853<N> {
     /// Impose the first step size (finite, > 0; clipped to `h_max` when used): `reset` then
     /// does not run the initial-step heuristic.
     pub fn with_initial_step(mut self, h: f64) -> Result<Self> {
-        if !(h.is_finite() && h > 0.0) {
-            return Err(Error::invalid("h", format!("must be finite and > 0, got {h}")));
-        }
-        self.h = h;
+        self.h = adaptive::proposal(h)?;
         Ok(self)
     }
 }
@@ -367,11 +364,9 @@ impl<const N: usize> Stepper<N> for Dop853<N> {
             if self.stats.steps + self.stats.rejected >= self.limits.max_steps {
                 return Err(adaptive::too_many_steps(&self.limits, &self.stats, t, &y));
             }
-            let landing = t + LANDING_STRETCH * h >= t_limit;
-            let t_new = if landing { t_limit } else { t + h };
-            // The step actually taken; with it θ(t_new) = 1 exactly in the dense output.
-            let hs = t_new - t;
-            if !landing && (hs <= 0.0 || hs < h_floor) {
+            let attempt = Attempt::new(t, h, t_limit);
+            let Attempt { t_new, hs, .. } = attempt;
+            if attempt.too_short(h_floor) {
                 return Err(adaptive::step_too_small(&self.limits, hs, nonfinite, t, &y));
             }
 
@@ -411,16 +406,7 @@ impl<const N: usize> Stepper<N> for Dop853<N> {
                 let lg_err = 0.5 * fastmath::log2(err2);
                 let inv_fac =
                     fastmath::exp2((-EXPO).mul_add(lg_err, LG_SAFE)).clamp(1.0 / FACC1, 1.0 / FACC2);
-                // A step shortened to land on t_limit says little about the natural step size:
-                // keep the proposal it was cut from (if the shortened step suggests more, fine).
-                let clipped = landing && hs < h;
-                let mut h_new = hs * inv_fac;
-                if clipped {
-                    h_new = h_new.max(h);
-                }
-                if self.last_rejected {
-                    h_new = h_new.min(if clipped { h } else { hs });
-                }
+                let (h_new, _) = attempt.next_proposal(h, inv_fac, self.last_rejected);
                 self.h = h_new.min(self.limits.h_max);
                 self.last_rejected = false;
 

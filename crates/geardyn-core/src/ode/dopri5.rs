@@ -10,11 +10,11 @@
 #![allow(clippy::needless_range_loop)] // fixed-size arrays, several operands per index
 
 use super::{
-    adaptive::{self, LANDING_STRETCH},
+    adaptive::{self, Attempt},
     bad_limit, check_dim, cut_step, fastmath, pairwise_sum, DenseSegment, Limits, OdeSystem, Stats, Status,
     Stepper, Tolerances,
 };
-use crate::error::{Error, Result};
+use crate::error::Result;
 
 /// Order of the solution (the initial-step heuristic scales with it).
 const ORDER: i32 = 5;
@@ -134,10 +134,7 @@ impl<const N: usize> Dopri5<N> {
     /// Impose the next step-size proposal (finite, > 0; clipped to `h_max` when used). With a
     /// proposal set, `reset` does not run the initial-step heuristic.
     pub fn set_step_proposal(&mut self, h: f64) -> Result<()> {
-        if !(h.is_finite() && h > 0.0) {
-            return Err(Error::invalid("h", format!("must be finite and > 0, got {h}")));
-        }
-        self.h = h;
+        self.h = adaptive::proposal(h)?;
         Ok(())
     }
 
@@ -210,11 +207,9 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
             if self.stats.steps + self.stats.rejected >= self.limits.max_steps {
                 return Err(adaptive::too_many_steps(&self.limits, &self.stats, t, &y));
             }
-            let landing = t + LANDING_STRETCH * h >= t_limit;
-            let t_new = if landing { t_limit } else { t + h };
-            // The step actually taken; with it θ(t_new) = 1 exactly in the dense output.
-            let hs = t_new - t;
-            if !landing && (hs <= 0.0 || hs < h_floor) {
+            let attempt = Attempt::new(t, h, t_limit);
+            let Attempt { t_new, hs, .. } = attempt;
+            if attempt.too_short(h_floor) {
                 return Err(adaptive::step_too_small(&self.limits, hs, nonfinite, t, &y));
             }
 
@@ -270,18 +265,10 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
                 let lg_err = 0.5 * fastmath::log2(err2); // err = 0: fac → lower bound, growth ×10
                 let z = (-EXPO1).mul_add(lg_err, BETA.mul_add(self.lg_facold, LG_SAFE));
                 let inv_fac = fastmath::exp2(z).clamp(1.0 / FACC1, 1.0 / FACC2);
-                // A step shortened to land on t_limit says little about the natural step size:
-                // keep the proposal it was cut from (if the shortened step suggests more, fine)
-                // and do not let its small error enter the PI history.
-                let clipped = landing && hs < h;
-                let mut h_new = hs * inv_fac;
-                if clipped {
-                    h_new = h_new.max(h);
-                } else {
+                let (h_new, clipped) = attempt.next_proposal(h, inv_fac, self.last_rejected);
+                if !clipped {
+                    // a step shortened to land does not enter the PI history either
                     self.lg_facold = lg_err.max(LG_FACOLD_MIN);
-                }
-                if self.last_rejected {
-                    h_new = h_new.min(if clipped { h } else { hs });
                 }
                 self.h = h_new.min(self.limits.h_max);
                 self.last_rejected = false;
@@ -318,6 +305,8 @@ impl<const N: usize> Stepper<N> for Dopri5<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::error::Error;
+    use crate::ode::adaptive::LANDING_STRETCH;
     use crate::ode::test_systems::{
         assert_proportional, max_abs_diff, oscillator_exact, tolerance_errors, Counting, Decay, Oscillator,
     };

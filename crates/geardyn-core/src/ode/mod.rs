@@ -237,7 +237,7 @@ pub struct Stats {
     /// Evaluations of f at a step start that FSAL could not supply: every `reset`, and the
     /// first step after a `truncate` that was not followed by a `reset`.
     pub restarts: u64,
-    /// Automatic initial step-size selections (DOPRI5; one extra RHS evaluation each). Happens
+    /// Automatic initial step-size selections (DOP853, DOPRI5; one extra RHS evaluation each). Happens
     /// only when no step-size proposal exists, i.e. normally once per stepper.
     pub initial_steps: u64,
     /// Steps whose dense output needed extra stages (DOP853's `densify`: 3 evaluations each).
