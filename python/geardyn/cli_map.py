@@ -57,7 +57,8 @@ def run_map(
     thread each); `scheduler` connects to a running cluster; neither: threads of this process.
     `mark_mu` draws the paper's μ on the figure (default: only for the paper's configs)."""
     from geardyn import plots
-    from geardyn.maps import map_motion_name, parameter_map, plot_parameter_map
+    from geardyn.maps import map_section_unit, parameter_map, plot_parameter_map
+    from geardyn.options import motion_name
     from geardyn.system import GearBearingSystem
 
     if scheduler is not None and workers is not None:
@@ -133,7 +134,8 @@ def run_map(
         files.append(str(plots.save(fig, out / f"{store.stem}.png")))
     # reduced without loading the whole map (a 10^7-point store is ~1 GB)
     codes, counts = np.unique(ds.motion_code.where(ds.computed, -99).values, return_counts=True)
-    motion = {("not computed" if c == -99 else map_motion_name(ds, c)): int(n) for c, n in zip(codes, counts)}
+    unit = map_section_unit(ds)
+    motion = {("not computed" if c == -99 else motion_name(c, unit)): int(n) for c, n in zip(codes, counts)}
     dr = ds.disengagement_ratio
     wall = ds.chunk_wall_time_s.values
     points = int(math.prod(ds.sizes[d] for d in dims))

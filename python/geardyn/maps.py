@@ -559,11 +559,11 @@ class _ZarrSink:
         self.marker[chunk] = result["wall_time_s"]
 
 
-def map_motion_name(ds, code) -> str:
-    """The name of a motion code of map `ds`: a P-n counts revolutions when the teeth differ
-    (the section is once per revolution, as in a single run)."""
+def map_section_unit(ds) -> str:
+    """What a P-n of map `ds` counts, as `motion_name` appends it: revolutions when the teeth
+    differ (the section is once per revolution, as in a single run)."""
     r = int(ds.attrs.get("revolution_period", 1))
-    return motion_name(code, section_unit(r, r))
+    return section_unit(r, r)
 
 
 def _with_motion(ds):
@@ -571,8 +571,10 @@ def _with_motion(ds):
     where not computed)."""
     import xarray as xr
 
+    unit = map_section_unit(ds)
+
     def names(code, computed):
-        out = np.vectorize(lambda c: map_motion_name(ds, c), otypes=[object])(code).astype("U24")
+        out = np.vectorize(motion_name, otypes=[object])(code, unit).astype("U24")
         return np.where(computed, out, "")
 
     motion = xr.apply_ufunc(
@@ -874,7 +876,7 @@ def plot_parameter_map(ds, x: str = "omega", y: str = "mu", mark_y: float | None
     xv, yv = sub[x].values, sub[y].values
     codes, computed = sub.motion_code.values, sub.computed.values
     failed = sub.failed.values
-    motion = np.vectorize(lambda c: map_motion_name(ds, c))(codes)
+    motion = np.vectorize(motion_name)(codes, map_section_unit(ds))
     names = np.where(~computed, "not computed", np.where(failed, "failed", motion)).astype(object)
     classes = sorted(set(names.ravel()), key=_class_order)
     colors = _class_colors(classes)

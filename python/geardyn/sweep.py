@@ -290,18 +290,18 @@ class _Work:
             self.progress(sum(len(v) for v in self.done.values()), self.total)
 
 
-def _run_unbroken(w: _Work, options) -> None:
+def _run_unbroken(work: _Work, options) -> None:
     """Each direction one chain with continuation, cut into segments: per core call, segment k
     of every direction (one chain each, started from the state where segment k − 1 ended)."""
-    seg, lists, done = options.chain_length, w.lists(), w.done
-    state = {d: w.y0.tolist() for d in w.directions}
-    for k in range(w.n_chains):
-        todo = {d: state[d] for d in w.directions if k not in done[d]}
+    seg, lists, done = options.chain_length, work.lists(), work.done
+    state = {d: work.y0.tolist() for d in work.directions}
+    for k in range(work.n_chains):
+        todo = {d: state[d] for d in work.directions if k not in done[d]}
         if todo:
-            _segment_from(lists, w.y0, options, k, seg, w.n, todo, done)
-        for d in w.directions:  # the next segment starts from the last final state (y0 after a failure)
-            state[d] = _end(done[d][k], w.y0)
-        w.saved(with_dataset=bool(todo))
+            _segment_from(lists, work.y0, options, k, seg, work.n, todo, done)
+        for d in work.directions:  # the next segment starts from the last final state (y0 after a failure)
+            state[d] = _end(done[d][k], work.y0)
+        work.saved(with_dataset=bool(todo))
 
 
 #: Segments a speculative sweep is cut into (at least SEGMENT_MIN values each): enough for
@@ -350,7 +350,7 @@ def same_attractor(a: dict, b: dict, tol: float) -> bool:
 SECTION_COLUMNS = 2
 
 
-def _run_speculative(w: _Work, options) -> None:
+def _run_speculative(work: _Work, options) -> None:
     """Each direction one continuation chain, computed in parallel: every segment starts
     speculatively (from the coarse continuation's state before it), and each seam is checked by
     continuing from the previous segment's final state to the segment's first value, all in one
@@ -361,7 +361,8 @@ def _run_speculative(w: _Work, options) -> None:
     segments are checkpointed. `options`: (the sweep's, the coarse chain's)."""
     options, coarse = options
     seg, tol = options.chain_length, options.classify.period_tol
-    lists, done, y0, n, directions, n_segments = w.lists(), w.done, w.y0, w.n, w.directions, w.n_chains
+    lists, done, y0, n = work.lists(), work.done, work.y0, work.n
+    directions, n_segments = work.directions, work.n_chains
     todo = {d: [k for k in range(n_segments) if k not in done[d]] for d in directions}
     spec: dict[str, dict[int, dict]] = {d: {} for d in directions}
     checks: dict[tuple[str, int], dict] = {}
@@ -411,7 +412,7 @@ def _run_speculative(w: _Work, options) -> None:
                         [(d, k + 1) for d in redo if k + 1 not in done[d]], lambda d, kk: final(d, kk - 1)
                     )
                 )
-        w.saved(with_dataset=bool(redo))  # the partial dataset only after a recomputation took time
+        work.saved(with_dataset=bool(redo))  # the partial dataset only after a recomputation took time
 
 
 #: Mesh periods per value of the coarse continuation that starts the segments of a speculative
