@@ -111,3 +111,19 @@ def test_the_citation_check_catches(line):
 
 def test_the_citation_check_lets_own_docs_pass():
     assert outside_citations("docs/model.md §4.2; docs/architecture.md; tissue 3; issues of style") == []
+
+
+def test_one_version_everywhere():
+    """The version a user cites (CITATION.cff) is the one the package, its metadata and the
+    compiled core report."""
+    import tomllib
+
+    import geardyn
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    crates = tomllib.loads((ROOT / "Cargo.toml").read_text())["workspace"]["package"]
+    cited = re.search(r"^version: (\S+)$", (ROOT / "CITATION.cff").read_text(), re.M)
+    assert cited is not None, "CITATION.cff has no version"
+    assert {project["version"], crates["version"], cited.group(1)} == {geardyn.__version__}
+    assert project["license"]["text"] == crates["license"] == "MIT"
+    assert (ROOT / "LICENSE").read_text().startswith("MIT License")

@@ -6,6 +6,7 @@ import os
 import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -90,4 +91,6 @@ def test_a_clean_checkout_installs_with_pip(tmp_path):
     subprocess.run(
         [*pip, "wheel", "--no-deps", str(src), "-w", str(tmp_path / "dist")], check=True, timeout=3600
     )
-    assert list((tmp_path / "dist").glob("geardyn-*.whl"))
+    (wheel,) = (tmp_path / "dist").glob("geardyn-*.whl")
+    with zipfile.ZipFile(wheel) as z:  # the license travels with the package
+        assert any(n.endswith("LICENSE") and ".dist-info/" in n for n in z.namelist())
