@@ -243,3 +243,23 @@ def test_the_console_entry_leaves_its_objects_to_the_os():
 def test_bifurcation_bad_range():
     r = runner.invoke(app, ["bifurcation", "--omega", "0.9:1.0"])
     assert r.exit_code == 2 and "start:stop:count" in r.output
+
+
+def test_help_paragraphs_are_not_broken_mid_sentence():
+    """Every command's help shows each paragraph of its docstring whole, and the command list
+    its first: on a wide terminal each is one line (typer keeps a docstring's own line breaks
+    otherwise, and the terminal then wraps them mid-sentence)."""
+    import inspect
+    import re
+
+    wide = CliRunner(env={"COLUMNS": "400"})
+    listed = wide.invoke(app, ["--help"]).output
+    for info in app.registered_commands:
+        name = info.name or info.callback.__name__.replace("_", "-")
+        r = wide.invoke(app, [name, "--help"])
+        assert r.exit_code == 0, r.output
+        shown = re.sub(r"[ \t]+\n", "\n", r.output)
+        paragraphs = [" ".join(p.split()) for p in inspect.getdoc(info.callback).split("\n\n")]
+        for paragraph in paragraphs:
+            assert paragraph in shown, f"{name} --help: {paragraph!r}"
+        assert paragraphs[0] in listed, f"geardyn --help, {name}: {paragraphs[0]!r}"

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import gc
+import inspect
 import json
 import os
 import sys
@@ -794,8 +795,9 @@ def paper(
     out: Out = Path("report"),
     as_json: Json = False,
 ):
-    """Reproduce the paper: every figure and number beside the paper's, in report/index.html
-    (for another config: the same analyses, titled by the config, compared with nothing). The
+    """Reproduce the paper: every figure and number beside the paper's, in report/index.html.
+
+    For another config: the same analyses, titled by the config, compared with nothing. The
     chen2026 preset gets a second part on the paper's own stiffness, compared side by side."""
     from geardyn import report
     from geardyn.reference import PAPER_PRESET
@@ -1016,3 +1018,14 @@ def _command(argv: list[str] | None) -> int:
 
 
 import geardyn.cli_map  # noqa: E402, F401  (registers `geardyn map`)
+
+
+def _reflow_help() -> None:
+    """Each command's help as one-line paragraphs: typer's help keeps a docstring's line breaks
+    inside its paragraphs, where the terminal's wrapping then breaks lines mid-sentence."""
+    for info in app.registered_commands:
+        doc = info.help or inspect.getdoc(info.callback) or ""
+        info.help = "\n\n".join(" ".join(p.split()) for p in doc.split("\n\n"))
+
+
+_reflow_help()
