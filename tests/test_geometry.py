@@ -1,6 +1,7 @@
 """GearPair: derived geometry against hand values, and refusal of impossible geometry."""
 
 import math
+import re
 
 import pytest
 from hypothesis import given, settings
@@ -171,3 +172,18 @@ def test_valid_standard_pairs_have_consistent_geometry(z1, z2):
     assert 1.0 < pr.contact_ratio < 2.1
     assert 0.0 < pr.contact_start < pr.pitch_point < pr.contact_end < pr.line_of_action_length
     assert pr.tooth("pinion").root_below_base == (z1 <= 41)  # switch at z ≈ 41.45 (docs/model.md §1.4)
+
+
+def test_tip_interference_advice_is_the_limit_that_holds():
+    """Large profile shifts on both gears: the tips move outward faster than the centre distance
+    grows. The message's limit for dedendum − addendum coefficient is the one that removes the
+    interference: just above it the pair meshes, just below it is refused again."""
+    shifted = {"pinion": {"z": 40, "profile_shift": 1.0, "bore_radius": 0.02},
+               "gear": {"z": 40, "profile_shift": 1.0, "bore_radius": 0.02}}
+    with pytest.raises(ValidationError, match="tip circle cuts") as e:
+        make(**shifted)
+    limit = float(re.search(r"must exceed (\S+) with profile shifts 1 and 1", str(e.value)).group(1))
+    addendum = gd.GearPair.model_fields["addendum_coefficient"].default
+    make(**shifted, dedendum_coefficient=addendum + limit + 1e-3)
+    with pytest.raises(ValidationError, match="tip circle cuts"):
+        make(**shifted, dedendum_coefficient=addendum + limit - 1e-3)

@@ -179,10 +179,16 @@ class GearPair(BaseModel):
         for a, b in (("pinion", "gear"), ("gear", "pinion")):
             clearance = self.centre_distance - self.tooth(a).tip_radius - self.tooth(b).root_radius
             if clearance < 0.0:
+                # clearance = (c* − (x1 + x2) + (a_w − a)/m)·m with c* = h_f* − h_a*: shifts
+                # move the tips outward faster than they widen the centre distance
+                now = self.dedendum_coefficient - self.addendum_coefficient
                 raise ValueError(
                     f"interference: the {a} tip circle cuts the {b} root circle (tip clearance "
-                    f"{clearance * 1e3:.4f} mm < 0); dedendum_coefficient must exceed "
-                    "addendum_coefficient"
+                    f"{clearance * 1e3:.4f} mm < 0): dedendum_coefficient − addendum_coefficient "
+                    f"(now {now:g}) must exceed {now - clearance / self.module:.4f} with profile "
+                    f"shifts {self.pinion.profile_shift:g} and {self.gear.profile_shift:g}; lower "
+                    "addendum_coefficient (shorter tips), raise dedendum_coefficient or reduce the "
+                    "profile shifts"
                 )
         if self.contact_start <= 0.0:
             raise ValueError(
