@@ -96,6 +96,8 @@ BAD = [
     ["bifurcation", "--direction", "sideways"],
     ["bifurcation", "--method", "rk5"],
     ["bifurcation", "--omega", "0.95,0.96", "--record", "2"],
+    ["bifurcation", "--omega", "0.95,0.96", "--threads", "0"],
+    ["frequency-response", "--threads", "-1"],
     ["orbit", "--period", "0"],
     ["orbit", "--omega", "-1"],
     ["continue", "--from", "0.9", "--to", "0.9"],

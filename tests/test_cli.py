@@ -263,3 +263,19 @@ def test_help_paragraphs_are_not_broken_mid_sentence():
         for paragraph in paragraphs:
             assert paragraph in shown, f"{name} --help: {paragraph!r}"
         assert paragraphs[0] in listed, f"geardyn --help, {name}: {paragraphs[0]!r}"
+
+
+def test_option_help_is_shown_whole():
+    """Each option's help text appears in full (rich markup would swallow a bare [meta] or
+    [pair]: such brackets are escaped)."""
+    import re
+
+    import typer
+
+    wide = CliRunner(env={"COLUMNS": "400"})
+    group = typer.main.get_command(app)
+    for name, command in group.commands.items():
+        shown = re.sub(r"\s+", " ", wide.invoke(app, [name, "--help"]).output)
+        for param in command.params:
+            text = " ".join((getattr(param, "help", None) or "").replace("\\[", "[").split())
+            assert text in shown, f"{name} {param.opts}: {text!r}"

@@ -485,3 +485,9 @@ def test_parallel_continuation_is_the_serial_chain(paper, model):
             a = s.section_state.values[i][: int(s.section_count.values[i])][-n:]
             b = p.section_state.values[i][: int(p.section_count.values[i])][-n:]
             assert same_section_set(a, b, 2 * tol), (d, grid[i])  # each within tol of the orbit
+
+
+def test_zero_threads_is_refused_not_read_as_all_cores():
+    system = gd.GearBearingSystem.from_preset("chen2026")
+    with pytest.raises(ValueError, match="threads must be a positive integer, got 0"):
+        gd.bifurcation(system, [0.95], transient=1, record=4, threads=0)

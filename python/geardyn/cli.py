@@ -40,7 +40,9 @@ Config = Annotated[Path | None, typer.Option("--config", help="TOML config file"
 Sets = Annotated[list[str] | None, typer.Option("--set", help="override a field: key=value (repeatable)")]
 Out = Annotated[Path, typer.Option("--out", help="output directory for figures and data")]
 Json = Annotated[bool, typer.Option("--json", help="print a machine-readable summary on stdout")]
-Threads = Annotated[int | None, typer.Option("--threads", help="worker threads (default: all cores)")]
+Threads = Annotated[
+    int | None, typer.Option("--threads", min=1, help="worker threads (default: all cores)")
+]
 Resume = Annotated[
     bool, typer.Option("--resume", help="continue the interrupted sweep in --out (same inputs)")
 ]
@@ -780,7 +782,7 @@ def paper(
         typer.Option(
             "--compare-paper",
             help="put the paper's numbers beside ours for any config (automatic for a chen2026 preset: "
-            "[meta].name starting with chen2026 and the paper's [pair])",
+            "\\[meta].name starting with chen2026 and the paper's \\[pair])",
         ),
     ] = False,
     one_basis: Annotated[

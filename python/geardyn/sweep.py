@@ -158,7 +158,7 @@ def bifurcation(
     ):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
             raise ValueError(f"{name} must be an integer ≥ {lo}, got {v!r}")
-    threads = threads or os.cpu_count() or 1
+    threads = (os.cpu_count() or 1) if threads is None else threads
     if not isinstance(threads, int) or threads < 1:
         raise ValueError(f"threads must be a positive integer, got {threads!r}")
     systems, omegas, pname, pvalues = _points(system, omega, parameter, stiffness)
