@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 from hypothesis import HealthCheck, given, settings
 
+from geardyn.io import read_netcdf
 from tests.test_config import broken_configs
 
 GEARDYN = Path(sys.executable).with_name("geardyn")
@@ -275,3 +276,18 @@ def test_any_broken_config_ends_cleanly_through_the_cli(config, tmp_path_factory
     if r.returncode:
         assert_clean_refusal(r, codes=(2, 3))
     assert "Traceback" not in r.stderr, r.stderr[-3000:]
+
+
+def test_a_warning_is_one_line_and_the_result_records_it(tmp_path):
+    """A pair outside the fillet fit's range: the command says so in one line per quantity (no
+    source file or code line), and its dataset keeps the note."""
+    big_bore = "pair.pinion.bore_radius=0.016"
+    r = geardyn("tvms", "--preset", "chen2026", "--set", big_bore, "--out", "t", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr[-2000:]
+    warned = [line for line in r.stderr.splitlines() if line.strip()]
+    assert warned == [
+        "warning: pinion: Rf / bore_radius = 1.031 is outside the Sainsot fit range [1.4, 7.0]; "
+        "fillet compliance extrapolated"
+    ], r.stderr
+    notes = json.loads(read_netcdf(tmp_path / "t" / "tvms.nc").attrs["stiffness_notes_json"])
+    assert notes == [warned[0].removeprefix("warning: ")]

@@ -132,3 +132,28 @@ def test_core_refuses_inconsistent_handover():
     with pytest.raises(gd.GeardynError, match="finite"):
         gd._core.PairStiffness([(0.0, 1.6, -1.0, [float("inf")])], 1.6)
     assert issubclass(gd.GeardynError, ValueError)
+
+
+def test_extrapolated_fillet_fit_is_recorded_in_every_result():
+    """A pair outside the fillet fit's range: the notes travel with the stiffness, its dataset
+    and every dynamics result made with it (strict JSON); a pair inside records none."""
+    import json
+    import warnings
+
+    from geardyn.stiffness.fillet import FilletFitRangeWarning
+
+    def strict(text):
+        return json.loads(text, parse_constant=lambda c: pytest.fail(f"non-strict JSON: {c}"))
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FilletFitRangeWarning)
+        system = gd.GearBearingSystem.from_preset("chen2026").with_(
+            pair=gd.GearPair.from_preset("chen2026", pinion={"z": 19, "bore_radius": 0.0160})
+        )
+        notes = system.dtvms.notes
+        assert len(notes) == 1 and "Rf / bore_radius = 1.031" in notes[0]
+        assert strict(system.dtvms.to_dataset().attrs["stiffness_notes_json"]) == notes
+        ds = gd.simulate(system, omega=0.9, transient=2, periods=2, lyapunov_periods=0)
+    assert strict(ds.attrs["stiffness_notes_json"]) == notes
+    plain = gd.simulate(gd.GearBearingSystem.from_preset("chen2026"), omega=0.9, transient=2, periods=2)
+    assert strict(plain.attrs["stiffness_notes_json"]) == []

@@ -14,6 +14,7 @@ import inspect
 import json
 import os
 import sys
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated
@@ -995,11 +996,18 @@ def main(argv: list[str] | None = None) -> int:
         gc.freeze()
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line on stderr, like the errors: no source file, line or code."""
+    typer.echo(f"warning: {message}", err=True)
+
+
 def _command(argv: list[str] | None) -> int:
     # usage errors (unknown option, bad value type): click's, vendored by recent typer
     usage = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
     try:
-        code = app(args=argv, standalone_mode=False)  # click returns an Exit's code here
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            code = app(args=argv, standalone_mode=False)  # click returns an Exit's code here
     except typer.Exit as e:
         return e.exit_code
     except usage as e:

@@ -27,6 +27,9 @@ def provenance(*models: Any, **extra: Any) -> dict[str, str]:
     }
     for m in models:
         attrs[f"{type(m).__name__}_json"] = m.model_dump_json()
+        notes = getattr(m, "stiffness_notes", None)  # what its stiffness cannot vouch for
+        if notes is not None:
+            attrs["stiffness_notes_json"] = to_json(list(notes), indent=None)
     if extra:
         attrs["parameters_json"] = json.dumps(extra, default=json_default)
     return attrs

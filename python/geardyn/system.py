@@ -283,6 +283,12 @@ class GearBearingSystem(BaseModel):
             return TabulatedPairStiffness(self.pair, self.pair_table.pieces(self.pair), "pair_table")
         return self.dtvms
 
+    @property
+    def stiffness_notes(self) -> list[str]:
+        """What the stiffness the dynamics use cannot vouch for (e.g. the fillet fit used
+        outside its range), one line each; recorded in every result (`stiffness_notes_json`)."""
+        return list(getattr(self.pair_stiffness, "notes", []))
+
     @cached_property
     def revolution_stiffness(self):
         """The pair pieces of each tooth pair of a revolution (`period`, `pair_pieces(j)`,

@@ -91,20 +91,22 @@ def fillet_parameters(t: ToothGeometry, theta_f: float | None = None) -> dict[st
     return out
 
 
-def check_fit_range(t: ToothGeometry, which: str, theta_f: float | None = None) -> None:
-    """One warning per quantity outside the fit's range, naming the value (computed anyway)."""
+def check_fit_range(t: ToothGeometry, which: str, theta_f: float | None = None) -> list[str]:
+    """A note per quantity outside the fit's range, naming the value, each also warned (the
+    compliance is computed anyway): results record the notes (`stiffness_notes_json`)."""
     p = fillet_parameters(t, theta_f)
-    for key, (lo, hi), label in (
-        ("h_f", H_F_RANGE, "Rf / bore_radius"),
-        ("theta_f", THETA_F_RANGE, "root half angle θ_f [rad]"),
-    ):
-        if not lo <= p[key] <= hi:
-            warnings.warn(
-                f"{which}: {label} = {p[key]:.4g} is outside the Sainsot fit range "
-                f"[{lo}, {hi}]; fillet compliance extrapolated",
-                FilletFitRangeWarning,
-                stacklevel=3,
-            )
+    notes = [
+        f"{which}: {label} = {p[key]:.4g} is outside the Sainsot fit range [{lo}, {hi}]; fillet "
+        "compliance extrapolated"
+        for key, (lo, hi), label in (
+            ("h_f", H_F_RANGE, "Rf / bore_radius"),
+            ("theta_f", THETA_F_RANGE, "root half angle θ_f [rad]"),
+        )
+        if not lo <= p[key] <= hi
+    ]
+    for note in notes:
+        warnings.warn(note, FilletFitRangeWarning, stacklevel=3)
+    return notes
 
 
 def fillet_compliance(

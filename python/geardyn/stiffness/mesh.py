@@ -162,8 +162,10 @@ class MeshStiffness:
         self.pair = pair
         self.mu = float(mu)
         self.variant = variant
-        for g in GEARS:
-            check_fit_range(pair.tooth(g), g, fillet_angle(pair, g, variant))
+        #: What the result cannot vouch for (fits used outside their range), one line each.
+        self.notes: list[str] = [
+            n for g in GEARS for n in check_fit_range(pair.tooth(g), g, fillet_angle(pair, g, variant))
+        ]
         eps = pair.contact_ratio
         pieces = []
         for lo, hi, s in friction_bounds(pair):
@@ -285,7 +287,7 @@ class MeshStiffness:
         """xarray.Dataset of k_m, each pair's stiffness and every component, with units."""
         import xarray as xr
 
-        from geardyn.io import provenance
+        from geardyn.io import provenance, to_json
 
         theta = self.angles(periods, points_per_period) if theta is None else np.asarray(theta, float)
         comps = self.components(theta)
@@ -312,6 +314,7 @@ class MeshStiffness:
             },
         )
         ds.attrs.update(provenance(self.pair, self.variant, mu=self.mu))
+        ds.attrs["stiffness_notes_json"] = to_json(self.notes, indent=None)
         ds.attrs.update(
             {
                 "contact_ratio": self.pair.contact_ratio,
