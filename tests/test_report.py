@@ -205,7 +205,7 @@ def test_the_paper_preset_is_compared_with_the_paper(report):
     assert "paper_a_i" in _csv_header(report / "data" / "tvms" / "fourier_table.csv")
     assert _csv_header(report / "data" / "disengagement_by_state.csv")[1] == "paper_percent"
     table1 = next(t for t in _html_tables((report / "index.html").read_text()) if t[0][0] == "parameter")
-    assert {"paper", "assumed", "calibrated"} <= {row[2] for row in table1[1:]}
+    assert {"paper", "assumed", "calibrated", "default"} <= {row[3] for row in table1[1:]}
 
 
 def test_another_config_is_titled_by_it_and_compared_with_nothing(own_report):
@@ -219,7 +219,7 @@ def test_another_config_is_titled_by_it_and_compared_with_nothing(own_report):
     assert not any("paper" in h for h in _csv_header(own_report / "data" / "tvms" / "fourier_table.csv"))
     assert _csv_header(own_report / "data" / "disengagement_by_state.csv")[1] == "geardyn_percent"
     table1 = next(t for t in _html_tables((own_report / "index.html").read_text()) if t[0][0] == "parameter")
-    assert {row[2] for row in table1[1:]} == {"config"}
+    assert {row[3] for row in table1[1:]} == {"config", "default"}
     assert "μ = 0, 0.08;" in md  # the friction figure at the config's μ, not the paper's four
 
 
@@ -448,3 +448,20 @@ def test_interactive_points_are_the_sweeps(report):
             n = int(c["name"][2:])
             xs, counts = np.unique(c["x"], return_counts=True)
             assert np.all(counts <= n) and set(xs) <= set(up.omega.values[up.motion.values == c["name"]])
+
+
+def test_the_parameter_table_lists_every_parameter_used():
+    """Table 1 as used: every key of the tables the computations read, given or default, with
+    its unit — [stiffness] mu among them (it had listed only [pair] and [system] as written)."""
+    from geardyn import config, report
+
+    conf = config.resolve("chen2026", sets=["stiffness.mu=0.07"])
+    rows = {r[0]: r[1:] for r in report.parameter_rows(conf, lambda key: "config")}
+    assert rows["stiffness.mu"] == [0.07, "", "config"]
+    assert rows["pair.module"] == [0.002, "m", "config"]
+    assert rows["system.bearing_preload_pinion"] == [0.0, "N", "default"]  # not in the preset
+    assert rows["stiffness.variant.shear"][2] == "default"
+    for t in report.USED_TABLES:  # every key has its row, unless it holds nothing by default
+        for k, key in config.schema()[t].keys.items():
+            empty = key.info.is_required() or key.info.get_default(call_default_factory=True) in (None, [])
+            assert f"{t}.{k}" in rows or empty or key.target[-1] != k, f"{t}.{k}"

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from geardyn import config as cfg
 from geardyn import jobs, plots
 from geardyn.analysis import dominant, hysteresis_bands, intervals, run_option
 from geardyn.io import write_netcdf
@@ -189,9 +190,38 @@ def _md_table(header: list[str], rows: list[list]) -> str:
 
 
 # -- parts of the report ------------------------------------------------------------------------
+#: The config tables the stiffness and the dynamics are computed from, in file order.
+USED_TABLES = ("pair", "pair.pinion", "pair.gear", "stiffness", "stiffness.variant", "system")
+
+
+def parameter_rows(config: dict, source) -> list[list]:
+    """[key, value, unit, source] of every parameter the computations use: the config's value
+    (`source(key)` says where it came from), else the model's default (source "default")."""
+    rows = []
+    for name in USED_TABLES:
+        table, given = cfg.schema()[name], cfg._table_data(config, name)
+        for key in table.keys.values():
+            dotted, unit = f"{name}.{key.name}", key.unit if key.unit != "1" else ""
+            if key.name not in given:
+                default = None if key.info.is_required() else key.info.get_default(call_default_factory=True)
+                if key.target[-1] == key.name and default not in (None, []):  # (an alias: its field's row)
+                    rows.append([dotted, default, unit, "default"])
+                continue
+            v = given[key.name]
+            if isinstance(v, list) and v and all(isinstance(x, dict) for x in v):  # e.g. the te harmonics
+                rows += [
+                    [f"{dotted}[{i}].{k}", x, "", source(dotted)]
+                    for i, item in enumerate(v)
+                    for k, x in item.items()
+                ]
+            else:
+                rows.append([dotted, v, unit, source(dotted)])
+    return rows
+
+
 def table1(rep: Report, config: dict) -> str:
     """Every parameter as used, with its source: the paper (or, compared with nothing, the
-    config), our assumption (meta.assumed) or `geardyn calibrate`."""
+    config), our assumption (meta.assumed), `geardyn calibrate` or the model's default."""
     given = "paper" if rep.paper else "config"
     assumed = set(config.get("meta", {}).get("assumed", []))
     calibrated = {f"system.{k}" for k in config.get("calibration", {}).get("calibrated", [])}
@@ -199,19 +229,7 @@ def table1(rep: Report, config: dict) -> str:
     def source(key: str) -> str:
         return "calibrated" if key in calibrated else "assumed" if key in assumed else given
 
-    rows = []
-    for table in ("pair", "system"):
-        for k, v in config.get(table, {}).items():
-            if isinstance(v, dict):
-                rows += [[f"{table}.{k}.{kk}", vv, source(f"{table}.{k}.{kk}")] for kk, vv in v.items()]
-            elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):  # e.g. the te harmonics
-                rows += [
-                    [f"{table}.{k}[{i}].{kk}", vv, source(f"{table}.{k}")]
-                    for i, item in enumerate(v)
-                    for kk, vv in item.items()
-                ]
-            else:
-                rows.append([f"{table}.{k}", v, source(f"{table}.{k}")])
+    rows = parameter_rows(config, source)
     calib = config.get("calibration")
     note = ""
     if calib:
@@ -219,7 +237,7 @@ def table1(rep: Report, config: dict) -> str:
             f"\n\nCalibrated by `geardyn calibrate` (objective {calib['objective']:.4f}, "
             f"{calib['evaluations']} evaluations, seed {calib['seed']}); see docs/calibration.md."
         )
-    return _md_table(["parameter", "value", "source"], rows) + note
+    return _md_table(["parameter", "value", "unit", "source"], rows) + note
 
 
 def stiffness_part(rep: Report, config: dict) -> str:
