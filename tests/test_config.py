@@ -537,3 +537,15 @@ def test_tvms_reads_the_stiffness_table_the_dynamics_read(example_file, tmp_path
     assert s["mu"] == 0.05 and len(s["fourier_exact"]["a"]) == 6 and s["fourier_free"]["window_periods"] == 3
     system = gd.GearBearingSystem.from_config(cfg.resolve(config=example_file, sets=sets[1::2]))
     assert (system.mu, system.fourier_order, system.fourier_window_periods) == (0.05, 6, 3)
+
+
+def test_an_unreadable_config_file_is_named_with_what_is_wrong(tmp_path):
+    (tmp_path / "adir.toml").mkdir()
+    with pytest.raises(ValueError, match=r"adir.toml is a directory, not a file"):
+        cfg.load_config(tmp_path / "adir.toml")
+    latin1 = tmp_path / "latin1.toml"
+    latin1.write_bytes('[meta]\nname = "Zahnrad für Prüfstand"\n'.encode("latin-1"))
+    with pytest.raises(ValueError, match=r"latin1.toml is not UTF-8 text \(byte \d+: "):
+        cfg.load_config(latin1)
+    with pytest.raises(ValueError, match=r"missing.toml does not exist"):
+        cfg.load_config(tmp_path / "missing.toml")

@@ -152,3 +152,12 @@ def test_compare_needs_two_configs(tmp_path):
 def test_labels_name_the_configs():
     assert replot.labels_of([Path("a/x.toml"), Path("b/y.toml")]) == ["x", "y"]
     assert replot.labels_of([Path("a/x.toml"), Path("b/x.toml")]) == ["a/x.toml", "b/x.toml"]
+    named = [{"meta": {"name": "light"}}, {"meta": {"name": "heavy"}}]
+    assert replot.labels_of([Path("a/x.toml"), Path("b/x.toml")], named) == ["light", "heavy"]
+    same = [{"meta": {"name": "light"}}, {"meta": {"name": "light"}}]
+    assert replot.labels_of([Path("a/x.toml"), Path("b/y.toml")], same) == ["x", "y"]
+
+
+def test_compare_refuses_a_config_given_twice(tmp_path):
+    r = geardyn("compare", TORSIONAL, TORSIONAL, "--out", tmp_path / "c", cwd=tmp_path)
+    assert r.returncode == 2 and "is given twice" in r.stderr, r.stderr

@@ -750,7 +750,11 @@ def compare(
 
     if len(configs) < 2:
         _fail("compare needs at least two configs")
-    resolved = dict(zip(replot.labels_of([Path(c) for c in configs]), (_config_of(c, sets) for c in configs)))
+    seen = [str(Path(c).resolve()) if Path(c).exists() else c for c in configs]
+    if twice := next((c for c, r in zip(configs, seen, strict=True) if seen.count(r) > 1), None):
+        _fail(f"compare: {twice} is given twice")
+    confs = [_config_of(c, sets) for c in configs]
+    resolved = dict(zip(replot.labels_of([Path(c) for c in configs], confs), confs, strict=True))
     grid = _omega_grid(omega)
     with _locked(out), _chain_progress(as_json) as progress:
         s = _run(

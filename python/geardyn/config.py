@@ -114,12 +114,16 @@ def load_config(path: str | Path) -> dict[str, Any]:
     relative `*.csv` path) are found relative to the config file."""
     path = Path(path)
     if not path.is_file():
-        raise ValueError(f"config file {path} does not exist")
+        what = "is a directory, not a file" if path.is_dir() else "does not exist"
+        raise ValueError(f"config file {path} {what}")
     with path.open("rb") as fh:
         try:
             config = tomllib.load(fh)
         except tomllib.TOMLDecodeError as exc:
             raise ValueError(f"config file {path} is not valid TOML: {exc}") from None
+        except UnicodeDecodeError as exc:  # TOML is UTF-8
+            where = f"byte {exc.start}: {exc.reason}"
+            raise ValueError(f"config file {path} is not UTF-8 text ({where})") from None
     return _anchor_data_files(config, path.resolve().parent)
 
 

@@ -127,10 +127,14 @@ def replot(path: str | Path, out: str | Path) -> dict:
 COMPARISONS = ("tvms", "frequency-response", "bifurcation")
 
 
-def labels_of(paths: list[Path]) -> list[str]:
-    """Legend labels naming the configs: their file stems, or the paths if the stems clash."""
-    stems = [Path(p).stem for p in paths]
-    return stems if len(set(stems)) == len(stems) else [str(p) for p in paths]
+def labels_of(paths: list[Path], configs: list[dict] | None = None) -> list[str]:
+    """Legend labels naming the configs: their [meta].name when each has its own, else their
+    file stems, else the paths."""
+    names = [(c.get("meta") or {}).get("name") for c in configs or []]
+    for labels in (names, [Path(p).stem for p in paths]):
+        if labels and all(labels) and len(set(labels)) == len(labels):
+            return labels
+    return [str(p) for p in paths]
 
 
 def compare(
