@@ -1,6 +1,7 @@
 """gd.bifurcation: classification, a period-doubling cascade against shooting, the separation
 onset against the closed-form linear response, coexisting attractors, determinism, resume."""
 
+import contextlib
 import json
 import re
 
@@ -265,10 +266,8 @@ def test_unbroken_continuation_equals_one_chain_and_resumes(paper, tmp_path):
     for speculative in (False, True):
         whole = bifurcation(paper, grid, segment=3, speculative=speculative, **kw)
         cp = tmp_path / f"cp{speculative}"
-        with pytest.raises(KeyboardInterrupt):
-            bifurcation(
-                paper, grid, segment=3, speculative=speculative, checkpoint=cp, progress=stop_after(2), **kw
-            )
+        with interrupted_after(2):
+            bifurcation(paper, grid, segment=3, speculative=speculative, checkpoint=cp, **kw)
         resumed = bifurcation(
             paper, grid, segment=3, speculative=speculative, checkpoint=cp, resume=True, **kw
         )
@@ -281,15 +280,24 @@ CP_GRID = np.linspace(0.95, 1.0, 12)
 CP = dict(transient=60, record=24, lyapunov_periods=0, segment=3, threads=1)  # 4 segments
 
 
-def stop_after(calls):
-    seen = []
+@contextlib.contextmanager
+def interrupted_after(saves: int, then=None):
+    """Ctrl-C right after a sweep's `saves`-th checkpoint (its verified chains written), as a
+    user's would land there; `then()` runs as the interrupt is raised."""
+    real, seen = sweep._Work.saved, []
 
-    def progress(done, total):
-        seen.append(done)
-        if len(seen) == calls:
+    def saved(self, with_dataset=True):
+        real(self, with_dataset)
+        seen.append(1)
+        if len(seen) == saves:
+            if then is not None:
+                then()
             raise KeyboardInterrupt
 
-    return progress
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(sweep._Work, "saved", saved)
+        with pytest.raises(KeyboardInterrupt):
+            yield
 
 
 def assert_same_sweep(a, b):
@@ -351,8 +359,8 @@ def test_resume_after_another_run_continues_this_run(paper, tmp_path):
         bifurcation(other, CP_GRID, checkpoint=cp, **CP)
     with pytest.raises(ValueError, match="resume needs the inputs it was started with"):
         bifurcation(other, CP_GRID, checkpoint=cp, resume=True, **CP)
-    with pytest.raises(KeyboardInterrupt):
-        bifurcation(other, CP_GRID, checkpoint=cp, overwrite=True, progress=stop_after(1), **CP)
+    with interrupted_after(1):
+        bifurcation(other, CP_GRID, checkpoint=cp, overwrite=True, **CP)
     assert len(list(cp.glob("up_*.npz"))) == 1  # A's chains are gone, B's first one is kept
     resumed = bifurcation(other, CP_GRID, checkpoint=cp, resume=True, **CP)
     assert_same_sweep(resumed, b)
@@ -363,8 +371,8 @@ def test_resume_after_another_run_continues_this_run(paper, tmp_path):
 def test_fresh_run_of_the_same_inputs_is_refused_not_guessed(paper, tmp_path, monkeypatch):
     cp = tmp_path / "cp"
     whole = bifurcation(paper, CP_GRID, **CP)
-    with pytest.raises(KeyboardInterrupt):
-        bifurcation(paper, CP_GRID, checkpoint=cp, progress=stop_after(2), **CP)
+    with interrupted_after(2):
+        bifurcation(paper, CP_GRID, checkpoint=cp, **CP)
     with pytest.raises(ValueError, match="an interrupted sweep checkpoint of these inputs: resume=True"):
         bifurcation(paper, CP_GRID, checkpoint=cp, **CP)
     with pytest.raises(ValueError, match="give one"):
@@ -389,8 +397,8 @@ def test_damaged_chain_is_recomputed_and_a_foreign_one_refused(paper, tmp_path):
     kw = {**CP, "direction": "both"}
     whole = bifurcation(paper, CP_GRID, **kw)
     cp = tmp_path / "cp"
-    with pytest.raises(KeyboardInterrupt):
-        bifurcation(paper, CP_GRID, checkpoint=cp, progress=stop_after(3), **kw)
+    with interrupted_after(3):
+        bifurcation(paper, CP_GRID, checkpoint=cp, **kw)
     chains = sorted(cp.glob("*_*.npz"))
     assert len(chains) == 6  # 3 segments × 2 directions
     data = chains[1].read_bytes()
@@ -414,20 +422,12 @@ def test_an_interrupt_stays_an_interrupt_when_the_partial_dataset_cannot_be_writ
     import geardyn.io
 
     cp = tmp_path / "cp"
-    progress = stop_after(2)
 
     def broken(*args, **kwargs):
         raise ImportError("partially initialized module")
 
-    def interrupt_then_break(done, total):
-        try:
-            progress(done, total)
-        except KeyboardInterrupt:
-            monkeypatch.setattr(geardyn.io, "write_netcdf", broken)
-            raise
-
-    with pytest.raises(KeyboardInterrupt):
-        bifurcation(paper, CP_GRID, checkpoint=cp, progress=interrupt_then_break, **CP)
+    with interrupted_after(2, then=lambda: monkeypatch.setattr(geardyn.io, "write_netcdf", broken)):
+        bifurcation(paper, CP_GRID, checkpoint=cp, **CP)
     assert len(list(cp.glob("up_*.npz"))) >= 2  # the chains resume needs
     monkeypatch.undo()
     assert_same_sweep(
@@ -491,3 +491,43 @@ def test_zero_threads_is_refused_not_read_as_all_cores():
     system = gd.GearBearingSystem.from_preset("chen2026")
     with pytest.raises(ValueError, match="threads must be a positive integer, got 0"):
         gd.bifurcation(system, [0.95], transient=1, record=4, threads=0)
+
+
+def test_a_speculative_sweep_reports_progress_while_the_core_computes(monkeypatch):
+    """The whole speculative sweep is one core call: its progress comes from the core's count
+    of finished values while the call runs, not all at once after it (as it once did)."""
+    running = {"now": False}
+    speculative_points = sweep._core.speculative_points
+
+    def watched(*args, **kwargs):
+        running["now"] = True
+        try:
+            return speculative_points(*args, **kwargs)
+        finally:
+            running["now"] = False
+
+    monkeypatch.setattr(sweep._core, "speculative_points", watched)
+    calls = []
+    system = gd.GearBearingSystem.from_preset("chen2026")
+    omega = np.linspace(0.95, 1.0, 101)
+    bifurcation(system, omega, transient=300, record=100, lyapunov_periods=0, threads=1,
+                progress=lambda done, total: calls.append((running["now"], done, total)))
+    total = calls[-1][2]
+    assert calls[-1][1:] == (total, total)
+    assert any(during and 0 < done < total for during, done, _ in calls), calls
+    assert [c[1] for c in calls] == sorted(c[1] for c in calls)  # never backwards
+
+
+def test_an_interrupt_from_progress_inside_the_core_call_stops_it_and_resume_completes(paper, tmp_path):
+    """Ctrl-C in a progress callback while the speculative core call runs (e.g. inside a progress
+    bar's redraw) stops the call: KeyboardInterrupt, and a resume gives the uninterrupted sweep."""
+    omega = np.linspace(0.95, 1.0, 101)
+    kw = dict(transient=300, record=100, lyapunov_periods=0, threads=1)
+
+    def stop(done, total):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        bifurcation(paper, omega, checkpoint=tmp_path / "cp", progress=stop, **kw)
+    resumed = bifurcation(paper, omega, checkpoint=tmp_path / "cp", resume=True, **kw)
+    assert_same_sweep(resumed, bifurcation(paper, omega, **kw))

@@ -345,10 +345,13 @@ def _chain_progress(as_json: bool, unit: str = "chains") -> Iterator:
         TextColumn("ETA"),
         TimeRemainingColumn(),
     )
-    with Progress(*columns, transient=as_json, disable=as_json) as bar:
-        tasks: dict = {}
+    with contextlib.ExitStack() as shown:
+        bar, tasks = None, {}
 
         def progress(model, done, total):
+            nonlocal bar
+            if bar is None:  # shown from the first report on: a refusal before any work prints none
+                bar = shown.enter_context(Progress(*columns, transient=as_json, disable=as_json))
             if model not in tasks:
                 tasks[model] = bar.add_task(model, total=total)
             bar.update(tasks[model], completed=done)

@@ -273,6 +273,8 @@ class _Work:
     dataset: Callable[[], Any]
     #: When the partial dataset was last written (time.monotonic()).
     dataset_written: float = -math.inf
+    #: The chains last reported done (`report`).
+    shown: int = 0
 
     def lists(self) -> dict:
         return _ordered(self.models, self.omegas, self.directions, self.n)
@@ -286,8 +288,14 @@ class _Work:
             _save_checkpoint(Path(self.checkpoint), self.key, self.done, self.dataset if due else None)
             if due:
                 self.dataset_written = now
-        if self.progress is not None:
-            self.progress(sum(len(v) for v in self.done.values()), self.total)
+        self.report(sum(len(v) for v in self.done.values()))
+
+    def report(self, done: int) -> None:
+        """Progress: `done` of the total chains, never backwards (an estimate made during a
+        core call can run ahead of the chains verified after it)."""
+        if self.progress is not None and (done > self.shown or done == self.total):
+            self.shown = done
+            self.progress(done, self.total)
 
 
 def _run_unbroken(work: _Work, options) -> None:
@@ -375,6 +383,7 @@ def _run_speculative(work: _Work, options) -> None:
             options,
             coarse,
             [[_end(done[d][k], y0) if k in done[d] else None for k in range(n_segments)] for d in lines],
+            progress=_values_progress(work, {d: todo[d] for d in lines}, seg),
         )
         for d, (values, seams) in zip(lines, got, strict=True):
             _split_chains(values, todo[d], seg, n, spec[d])
@@ -413,6 +422,19 @@ def _run_speculative(work: _Work, options) -> None:
                     )
                 )
         work.saved(with_dataset=bool(redo))  # the partial dataset only after a recomputation took time
+
+
+def _values_progress(work: _Work, todo: dict, seg: int) -> Callable[[int], None] | None:
+    """The core's count of finished values (segment points and seam checks) during a
+    speculative call, reported as the share of the chains to do (`work.progress` counts
+    chains; the chains become final only when their seams are verified, after the call)."""
+    if work.progress is None:
+        return None
+    before = sum(len(v) for v in work.done.values())
+    chains = sum(len(ks) for ks in todo.values())
+    values = sum(min(seg, work.n - k * seg) + (k > 0) for ks in todo.values() for k in ks)
+    # (at most one chain short of the end: the last is done when its seam is verified)
+    return lambda count: work.report(before + (chains * min(count, values)) // values - (count >= values))
 
 
 #: Mesh periods per value of the coarse continuation that starts the segments of a speculative

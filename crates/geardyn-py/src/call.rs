@@ -31,6 +31,18 @@ where
     T: Send,
     F: FnOnce() -> geardyn_core::Result<T> + Send,
 {
+    interruptible_reporting(py, f, |_| Ok(()))
+}
+
+/// `interruptible`, calling `report` (with the GIL) every `POLL` while `f` runs on the main
+/// thread's behalf: e.g. progress read from a counter the core advances. An error from it
+/// stops the call as Ctrl-C does.
+pub fn interruptible_reporting<T, F, R>(py: Python<'_>, f: F, mut report: R) -> PyResult<T>
+where
+    T: Send,
+    F: FnOnce() -> geardyn_core::Result<T> + Send,
+    R: FnMut(Python<'_>) -> PyResult<()>,
+{
     if !on_main_thread(py)? {
         return py.detach(f).map_err(to_py);
     }
@@ -51,10 +63,10 @@ where
             match py.detach(|| wait(Some(POLL))) {
                 Ok(result) => return result.map_err(to_py),
                 Err(RecvTimeoutError::Timeout) => {
-                    if let Err(interrupt) = py.check_signals() {
+                    if let Err(stop) = py.check_signals().and_then(|()| report(py)) {
                         cancel_running();
                         let _ = py.detach(|| wait(None)); // the core stops within milliseconds
-                        return Err(interrupt);
+                        return Err(stop);
                     }
                 }
                 Err(RecvTimeoutError::Disconnected) => {

@@ -1,6 +1,6 @@
 //! Sweeps over (model, Ω) points, and the classification of a record, as seen from Python.
 
-use crate::call::interruptible;
+use crate::call::{interruptible, interruptible_reporting};
 use crate::model::{dispatch, state_of, PyModel};
 use crate::options::{Classify, Form, Sweep};
 use crate::to_py;
@@ -17,6 +17,7 @@ use geardyn_core::Error;
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Columns of a batch row: periods, time drive / separated / back, then the event counts.
 pub const BATCH_COLUMNS: [&str; 8] = [
@@ -184,6 +185,7 @@ fn speculative_form<const N: usize, const M: usize, F: CoreForm<N>>(
     kept: &[Vec<Option<Vec<f64>>>],
     opts: &SweepOptions,
     coarse: &SweepOptions,
+    done: &AtomicUsize,
 ) -> geardyn_core::Result<Vec<Speculated>>
 where
     Tangent1<F>: CoreForm<M>,
@@ -196,7 +198,7 @@ where
         .map(|k| k.iter().map(|s| s.as_deref().map(|v| state_of::<N>(v, F::NAME)).transpose()).collect())
         .collect::<geardyn_core::Result<Vec<Vec<_>>>>()?;
     let lines: Vec<Line<'_, N>> = lines.iter().zip(&kept).map(|(p, k)| Line { points: p, kept: k }).collect();
-    speculative::<N, M, F>(&lines, &y0, opts, coarse)
+    speculative::<N, M, F>(&lines, &y0, opts, coarse, done)
 }
 
 /// The speculative parts of a continuation chain per line (models[j][i] at omegas[j][i]), in
@@ -204,8 +206,11 @@ where
 /// seam's check, in one parallel call (see the core's `speculative`); `kept[j][k]`: the final
 /// state of line j's segment k when it is kept (not computed), else None. Returns per line
 /// (the values of the segments computed, one after the other; the checks of their seams).
+/// `progress(done)`, if given, is called while the call runs whenever more values (segment
+/// points and seam checks) are done.
 #[pyfunction]
-#[pyo3(signature = (models, omegas, initial_state, options, coarse, kept))]
+#[pyo3(signature = (models, omegas, initial_state, options, coarse, kept, progress = None))]
+#[allow(clippy::too_many_arguments)]
 pub fn speculative_points<'py>(
     py: Python<'py>,
     models: Vec<Vec<Py<PyModel>>>,
@@ -214,6 +219,7 @@ pub fn speculative_points<'py>(
     options: &Sweep,
     coarse: &Sweep,
     kept: Vec<Vec<Option<Vec<f64>>>>,
+    progress: Option<Bound<'py, PyAny>>,
 ) -> PyResult<Vec<(Bound<'py, PyDict>, Bound<'py, PyDict>)>> {
     if models.is_empty() || models.len() != omegas.len() || models.len() != kept.len() {
         return Err(to_py(Error::invalid(
@@ -230,14 +236,27 @@ pub fn speculative_points<'py>(
     let (opts, coarse) = (options.fresh(), coarse.fresh());
     let t0 = std::time::Instant::now();
     let lines: Vec<Vec<(&System, f64)>> = models.iter().zip(&omegas).map(|(m, w)| points_of(m, w)).collect();
-    let got = interruptible(py, || {
+    let done = AtomicUsize::new(0);
+    let mut reported = 0;
+    let report = |_: Python<'_>| -> PyResult<()> {
+        let now = done.load(Ordering::Relaxed);
+        match &progress {
+            Some(callback) if now > reported => {
+                reported = now;
+                callback.call1((now,)).map(drop)
+            }
+            _ => Ok(()),
+        }
+    };
+    let compute = || {
         macro_rules! go {
             ($n:literal, $m:literal, $k:literal, $f:ty) => {
-                speculative_form::<$n, $k, $f>(&lines, &initial_state, &kept, &opts, &coarse)
+                speculative_form::<$n, $k, $f>(&lines, &initial_state, &kept, &opts, &coarse, &done)
             };
         }
         dispatch!(form, go)
-    })?;
+    };
+    let got = interruptible_reporting(py, compute, report)?;
     let wall = t0.elapsed().as_secs_f64();
     got.into_iter()
         .map(|g| {

@@ -16,6 +16,7 @@ use crate::model::tangent::Tangent1;
 use crate::model::{Form, GearModel, System};
 use crate::ode::{OdeSystem, Stats};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::OnceLock;
 
 /// Which Poincaré section a sweep keeps.
@@ -253,15 +254,21 @@ struct Tasks<'a> {
     opts: &'a SweepOptions,
     slots: Vec<OnceLock<SweepValue>>,
     fatal: OnceLock<Error>,
+    /// Values finished so far, for a caller that reports progress while the call runs.
+    done: Option<&'a AtomicUsize>,
 }
 
 impl<'a> Tasks<'a> {
-    fn new(opts: &'a SweepOptions, slots: usize) -> Self {
-        Tasks { opts, slots: (0..slots).map(|_| OnceLock::new()).collect(), fatal: OnceLock::new() }
+    fn new(opts: &'a SweepOptions, slots: usize, done: Option<&'a AtomicUsize>) -> Self {
+        let slots = (0..slots).map(|_| OnceLock::new()).collect();
+        Tasks { opts, slots, fatal: OnceLock::new(), done }
     }
 
     fn put(&self, slot: usize, v: SweepValue) {
         self.slots[slot].set(v).expect("each point computed once");
+        if let Some(done) = self.done {
+            done.fetch_add(1, Ordering::Relaxed);
+        }
     }
 
     fn stop(&self, e: Error) {
@@ -389,7 +396,7 @@ where
         }
     }
     let first = chains.first().map_or(0, |c| c.0);
-    let tasks = Tasks::new(opts, chains.last().map_or(0, |c| c.1) - first);
+    let tasks = Tasks::new(opts, chains.last().map_or(0, |c| c.1) - first, None);
     pool(opts.threads)?.install(|| {
         rayon::scope(|scope| {
             let tasks = &tasks;
@@ -452,12 +459,14 @@ fn usable<const N: usize>(state: &[f64; N], y0: &[f64; N]) -> [f64; N] {
 /// check of the next seam (its first point continued from this segment's last final state, or
 /// `y0` after a failure) is spawned. Each value is what the same chain run on its own gives:
 /// results are bit-identical with any number of threads. Whether a seam holds is the caller's
-/// to judge.
+/// to judge. `done` counts the values (segment points and seam checks) as they finish, for
+/// progress reports while the call runs.
 pub fn speculative<const N: usize, const M: usize, F: Form<N>>(
     lines: &[Line<'_, N>],
     y0: &[f64; N],
     opts: &SweepOptions,
     coarse: &SweepOptions,
+    done: &AtomicUsize,
 ) -> Result<Vec<Speculated>>
 where
     Tangent1<F>: Form<M>,
@@ -483,7 +492,7 @@ where
         bases.push((slots, slots + line.points.len()));
         slots += line.points.len() + line.kept.len();
     }
-    let tasks = Tasks::new(opts, slots);
+    let tasks = Tasks::new(opts, slots, Some(done));
     pool(opts.threads)?.install(|| {
         rayon::scope(|scope| {
             for (line, &(values, seams)) in lines.iter().zip(&bases) {
@@ -723,11 +732,13 @@ mod tests {
         let kept_end = [0.01, 0.0, 0.0, 0.0, 0.0, 0.0];
         for (kept, threads) in [([None; 4], 1), ([None; 4], 2), ([None, Some(kept_end), None, None], 2)] {
             let line = Line { points: &points, kept: &kept };
+            let done = AtomicUsize::new(0);
             let got = speculative::<6, 12, Bearing3>(
                 &[line, line],
                 &y0,
                 &SweepOptions { threads, ..opts },
                 &coarse,
+                &done,
             )
             .unwrap();
             let todo: Vec<usize> = (0..4).filter(|&k| kept[k].is_none()).collect();
@@ -740,6 +751,8 @@ mod tests {
                 })
                 .collect();
             assert!(want.iter().any(|v| v.lyapunov.is_finite()), "an exponent is computed");
+            // every value returned was counted once as it finished (the coarse chain is not)
+            assert_eq!(done.into_inner(), 2 * (want.len() + seams.len()));
             for g in &got {
                 assert_eq!((g.values.len(), g.seams.len()), (want.len(), seams.len()));
                 g.values.iter().zip(&want).chain(g.seams.iter().zip(&seams)).for_each(|(a, b)| same(a, b));
