@@ -5,6 +5,7 @@ processes: identical to the local executor cell by cell, also when a worker is k
 import json
 import logging
 import os
+import re
 import signal
 
 import numpy as np
@@ -71,7 +72,7 @@ def test_layout_is_a_function_of_the_inputs(system):
         ({"omega": OMEGA, "friction": MU}, {}, "unknown axis 'friction'"),
         ({"omega": OMEGA, "pair": MU}, {}, "unknown axis 'pair'"),
         ({"omega": [], "mu": MU}, {}, "axis 'omega': needs a non-empty"),
-        ({"omega": OMEGA, "mu": [0.0, 0.7]}, {}, "axis 'mu': value 0.7 rejected"),
+        ({"omega": OMEGA, "mu": [0.0, 0.7]}, {}, "axis 'mu' = 0.7: must be at most 0.5 (allowed: 0 ≤ mu"),
         ({"omega": OMEGA, "mu": [0.1, 0.0, 0.05]}, {}, "strictly increasing or strictly decreasing"),
         ({"omega": [0.9, -1.0]}, {}, "axis 'omega' = -1 is outside"),
         ({"omega": [0.9, np.nan]}, {}, "must be finite"),
@@ -86,7 +87,7 @@ def test_layout_is_a_function_of_the_inputs(system):
     ],
 )
 def test_bad_input_is_refused_with_the_field_named(system, axes, kwargs, message):
-    with pytest.raises(ValueError, match=message.replace("(", r"\(")):
+    with pytest.raises(ValueError, match=re.escape(message)):
         maps.parameter_map(system, axes, **kwargs)
 
 
@@ -267,6 +268,58 @@ def test_cli_refuses_bad_axes(tmp_path):
     r = runner.invoke(app, [*base, "--axis", "omega=0.9:1:4", "--workers", "2", "--scheduler", "tcp://x:1"])
     assert r.exit_code == 2 and "not both" in r.output
     assert not (tmp_path / "y.zarr").exists()
+
+
+@pytest.mark.parametrize(
+    "axis, message",
+    [
+        ("mu=0:0.9:3", "--axis mu = 0.9: must be at most 0.5 (allowed: 0 ≤ mu ≤ 0.5)"),
+        ("half_backlash=-1e-5:1e-4:3", "--axis half_backlash = -1e-05: must be above 0 m (allowed: 0 m <"),
+        ("te_amplitude=0,2e-3", "--axis te_amplitude = 0.002: must be at most 0.001 m"),
+    ],
+)
+def test_cli_refuses_an_axis_value_out_of_range_in_one_line(tmp_path, axis, message):
+    store = tmp_path / "m.zarr"
+    r = CliRunner().invoke(app, ["map", "--axis", "omega=0.6:0.9:8", "--axis", axis, "--store", str(store)])
+    assert r.exit_code == 2
+    assert r.output.startswith(f"error: {message}") and r.output.count("\n") == 1, r.output  # no progress bar
+    assert not store.exists()
+
+
+def test_cli_counts_the_points_not_settled(reference, tmp_path):
+    n = int(maps.not_settled(reference).sum())
+    assert n > 0  # the small map's transient is short: some of its records are not settled
+    args = ["map", "--preset", "chen2026", *CLI_AXES, *CLI_SMALL, "--store", str(tmp_path / "m.zarr")]
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0, r.output
+    assert f"{n} of 24 points not settled; their records' halves disagree: a longer --transient" in r.output
+    r = CliRunner().invoke(app, [*args, "--resume", "--json"])
+    assert json.loads(r.stdout)["not_settled_points"] == n
+
+
+def test_plot_parameter_map_hatches_points_not_settled(reference):
+    fig = maps.plot_parameter_map(reference, x="omega", y="mu")
+    unsettled = maps.not_settled(reference).values
+    for ax in fig.axes[:2]:
+        hatched = [p for p in ax.patches if p.get_hatch() == maps.NOT_SETTLED_HATCH]
+        assert len(hatched) == unsettled.sum()
+        centres = {(p.get_x() + p.get_width() / 2, p.get_y() + p.get_height() / 2) for p in hatched}
+        om, mu = np.nonzero(unsettled)  # dims (omega, mu)
+        expected = zip(reference.omega.values[om], reference.mu.values[mu])
+        assert all(any(np.allclose(c, e) for c in centres) for e in expected)
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert f"not settled ({unsettled.sum()} of {unsettled.size}): class uncertain" in labels
+
+
+def test_map_cells_stay_inside_the_allowed_range(reference):
+    """μ = 0 is the first row: its cell starts at μ = 0, not below (nor a torque below 0)."""
+    assert maps.axis_limits("mu") == (0.0, 0.5) and maps.axis_limits("load_torque")[0] == 0.0
+    fig = maps.plot_parameter_map(reference, x="omega", y="mu")
+    for ax in fig.axes[:2]:
+        lo, hi = ax.get_ylim()
+        assert lo == 0.0 and hi == pytest.approx(0.125)
+    np.testing.assert_allclose(maps.cell_edges([0.0, 1.0, 3.0], (0.0, 2.5)), [0.0, 0.5, 2.0, 2.5])
+    np.testing.assert_allclose(maps.cell_edges([3.0, 1.0], (0.0, 10.0)), [4.0, 2.0, 0.0])
 
 
 def test_plot_parameter_map_marks_the_papers_mu(reference):

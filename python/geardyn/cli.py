@@ -331,7 +331,8 @@ def _omega_grid(text: str):
 @contextlib.contextmanager
 def _chain_progress(as_json: bool, unit: str = "chains") -> Iterator:
     """A progress bar per stiffness model over the chains of a sweep (or other `unit`s of work;
-    none with --json); yields the callback progress(model, done, total)."""
+    none with --json); yields the callback progress(model, done, total). The bars start with
+    the first report of work: a refusal before it prints none (not even a blank line)."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     columns = (
@@ -342,15 +343,21 @@ def _chain_progress(as_json: bool, unit: str = "chains") -> Iterator:
         TextColumn("ETA"),
         TimeRemainingColumn(),
     )
-    with Progress(*columns, transient=as_json, disable=as_json) as bar:
-        tasks: dict = {}
+    bar = Progress(*columns, transient=as_json, disable=as_json)
+    tasks: dict = {}
 
-        def progress(model, done, total):
-            if model not in tasks:
-                tasks[model] = bar.add_task(model, total=total)
-            bar.update(tasks[model], completed=done)
+    def progress(model, done, total):
+        if not tasks:
+            bar.start()
+        if model not in tasks:
+            tasks[model] = bar.add_task(model, total=total)
+        bar.update(tasks[model], completed=done, total=total)
 
+    try:
         yield progress
+    finally:
+        if tasks:
+            bar.stop()
 
 
 def _sweep_job(out: Path, as_json: bool, kept: str, label: str | None, job, *args, **kwargs) -> dict:

@@ -14,8 +14,21 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from geardyn.cli import Config, Json, Preset, Rtol, Sets, _fail, _interrupted, _report, _resolve, _run, app
-from geardyn.options import CLASSIFICATION
+from geardyn.cli import (
+    Config,
+    Json,
+    Preset,
+    Rtol,
+    Sets,
+    _chain_progress,
+    _fail,
+    _interrupted,
+    _report,
+    _resolve,
+    _run,
+    app,
+)
+from geardyn.options import CLASSIFICATION, NOT_SETTLED_HINT
 
 
 def parse_axis(text: str) -> tuple[str, np.ndarray]:
@@ -57,7 +70,7 @@ def run_map(
     thread each); `scheduler` connects to a running cluster; neither: threads of this process.
     `mark_mu` draws the paper's μ on the figure (default: only for the paper's configs)."""
     from geardyn import plots
-    from geardyn.maps import map_section_unit, parameter_map, plot_parameter_map
+    from geardyn.maps import checked_axes, map_section_unit, not_settled, parameter_map, plot_parameter_map
     from geardyn.options import motion_name
     from geardyn.system import GearBearingSystem
 
@@ -77,6 +90,7 @@ def run_map(
     if mark_mu is None and is_paper_config(config):
         mark_mu = paper_mu()
     system = GearBearingSystem.from_config(config)
+    axes = checked_axes(system, axes, label="--axis {}")  # refused before a cluster starts
     store = Path(store)
     out = Path(out) if out is not None else store.parent
     cluster = client = None
@@ -150,11 +164,18 @@ def run_map(
         "wall_time_s": float(ds.attrs["wall_time_s"]),
         "core_seconds_per_point": float(np.nansum(wall) / points),
         "failed_points": int(ds.failed.sum()),
+        "not_settled_points": int(not_settled(ds).sum()),
         "motion_counts": dict(sorted(motion.items())),
         "disengagement_ratio": {"min": float(dr.min()), "max": float(dr.max()), "mean": float(dr.mean())},
         "inputs_fingerprint": ds.attrs["inputs_fingerprint"],
         "files": files,
     }
+
+
+def _not_settled_lines(s: dict) -> list[str]:
+    """The warning that some classes are guesses (records not settled), if any."""
+    n = s["not_settled_points"]
+    return [f"{n} of {s['points']} points not settled; {NOT_SETTLED_HINT}"] if n else []
 
 
 @app.command("map")
@@ -213,8 +234,6 @@ def map_(
 ):
     """Parameter map (e.g. Ω × μ): motion class, disengagement, impacts per point, into a Zarr
     store; resumable; local threads or a Dask cluster. Figure: classes and disengagement."""
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
     conf = _resolve(preset, config, sets)
     axes: dict[str, np.ndarray] = {}
     for item in axis:
@@ -225,20 +244,7 @@ def map_(
         if name in axes:
             _fail(f"--axis {name} given twice")
         axes[name] = values
-    columns = (
-        TextColumn("map"),
-        BarColumn(),
-        TextColumn("{task.completed}/{task.total} chunks"),
-        TimeElapsedColumn(),
-        TextColumn("ETA"),
-        TimeRemainingColumn(),
-    )
-    with Progress(*columns, transient=as_json, disable=as_json) as bar:
-        task = bar.add_task("map", total=None)
-
-        def progress(done, total):
-            bar.update(task, completed=done, total=total)
-
+    with _chain_progress(as_json, unit="chunks") as bar:
         try:
             s = _run(
                 run_map,
@@ -258,7 +264,7 @@ def map_(
                 scheduler=scheduler,
                 workers=workers,
                 threads=threads,
-                progress=progress,
+                progress=lambda done, total: bar("map", done, total),
             )
         except KeyboardInterrupt:
             _interrupted(f"finished chunks are kept in {store}; run again with --resume to continue")
@@ -267,6 +273,7 @@ def map_(
         f"{s['chunks_reused']} reused from the store ({s['executor']}, {s['wall_time_s']:.1f} s, "
         f"{1e3 * s['core_seconds_per_point']:.2f} ms of core time per point)",
         "motion classes: " + ", ".join(f"{k} {v}" for k, v in s["motion_counts"].items()),
+        *_not_settled_lines(s),
         f"disengagement ratio {s['disengagement_ratio']['min']:.3f} – {s['disengagement_ratio']['max']:.3f}",
         f"wrote {', '.join(s['files'])}",
     ]

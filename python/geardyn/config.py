@@ -550,6 +550,12 @@ def _reason(err: dict, spec: Key | None) -> str:
     return str(err["msg"])
 
 
+def field_reason(err: dict, root: str) -> str:
+    """Why the model of table `root` refused a value given outside a config file (a CLI option),
+    with its unit and allowed range, e.g. 'must be at most 0.5 (allowed: 0 ≤ mu ≤ 0.5)'."""
+    return _reason(err, _locate(root, tuple(err["loc"]), {}).spec)
+
+
 def describe(err: dict, root: str, config: dict) -> str:
     """One pydantic error as a config line, e.g. '[pair] pressure_angle_deg = 45: must be below 35°
     (allowed: 10° < pressure_angle_deg < 35°)' or '[system] mass_pinion: missing (kg)'."""

@@ -94,6 +94,7 @@ VARIABLES: dict[str, tuple[str, Any, dict[str, str]]] = {
     "failed": ("bool", False, {"long_name": "integration failed here (values NaN)"}),
     "computed": ("bool", False, {"long_name": "point computed (False: its chunk is not done yet)"}),
 }
+NOT_SETTLED_HATCH = "///"  # the cells of a map figure whose record was not settled
 MARKER = "chunk_wall_time_s"  # (chunk,): written after a chunk's data; finite = chunk done
 CHECKSUM = "chunk_checksum"  # (chunk,): digest of a done chunk's data, verified on resume
 AXIS_LABELS = {
@@ -152,27 +153,65 @@ def _check_int(name: str, value, lo: int) -> int:
     return int(value)
 
 
-def _axis_values(name: str, values) -> np.ndarray:
+def _axis_values(label: str, values) -> np.ndarray:
     if isinstance(values, str):
         from geardyn.analysis import parse_range
 
         try:
             values = parse_range(values)
         except ValueError as exc:
-            raise ValueError(f"axis {name!r}: {exc}") from None
+            raise ValueError(f"{label}: {exc}") from None
     try:
         v = np.asarray(values, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"axis {name!r}: values must be numbers, got {values!r}") from None
+        raise ValueError(f"{label}: values must be numbers, got {values!r}") from None
     v = np.atleast_1d(v)
     if v.ndim != 1 or v.size == 0:
-        raise ValueError(f"axis {name!r}: needs a non-empty 1-D sequence of values, got shape {v.shape}")
+        raise ValueError(f"{label}: needs a non-empty 1-D sequence of values, got shape {v.shape}")
     if not np.all(np.isfinite(v)):
-        raise ValueError(f"axis {name!r}: values must be finite")
+        raise ValueError(f"{label}: values must be finite")
     d = np.diff(v)
     if v.size > 1 and not (np.all(d > 0) or np.all(d < 0)):
-        raise ValueError(f"axis {name!r}: values must be strictly increasing or strictly decreasing")
+        raise ValueError(f"{label}: values must be strictly increasing or strictly decreasing")
     return v
+
+
+def _check_value(system: GearBearingSystem, name: str, x: float, label: str) -> None:
+    """A refused axis value in one line: the field's reason, unit and allowed range."""
+    from pydantic import ValidationError
+
+    from geardyn.config import field_reason
+
+    try:
+        _apply(system, {name: x})
+    except ValidationError as exc:
+        reasons = "; ".join(field_reason(e, "system") for e in exc.errors())
+        raise ValueError(f"{label} = {x:g}: {reasons}") from None
+    except ValueError as exc:
+        raise ValueError(f"{label} = {x:g}: {exc}") from None
+
+
+def checked_axes(
+    system: GearBearingSystem, axes: Mapping[str, Any], label: str = "axis {!r}"
+) -> dict[str, np.ndarray]:
+    """The axes' values, each checked against its field's range; an error names the axis as
+    `label` does (the CLI: "--axis {}")."""
+    if not isinstance(axes, Mapping) or not axes:
+        raise ValueError('axes must be a non-empty dict {name: values}, e.g. {"omega": ..., "mu": ...}')
+    allowed = axis_names()
+    out = {}
+    for name, v in axes.items():
+        if name not in allowed:
+            raise ValueError(f"unknown axis {name!r}; allowed: {', '.join(allowed)}")
+        where = label.format(name)
+        arr = _axis_values(where, v)
+        if name == "omega":
+            check_omegas(arr, where)
+        else:
+            for x in arr:  # each value validated: the error names the field and its range
+                _check_value(system, name, float(x), where)
+        out[name] = arr
+    return out
 
 
 def _apply(system: GearBearingSystem, changes: Mapping[str, float]) -> GearBearingSystem:
@@ -228,24 +267,9 @@ def plan_map(
     """Validate the inputs of `parameter_map` and fix the layout (see the module docstring)."""
     if not isinstance(system, GearBearingSystem):
         raise TypeError(f"system must be a GearBearingSystem, got {type(system).__name__}")
-    if not isinstance(axes, Mapping) or not axes:
-        raise ValueError('axes must be a non-empty dict {name: values}, e.g. {"omega": ..., "mu": ...}')
-    allowed = axis_names()
-    dims, values = [], []
-    for name, v in axes.items():
-        if name not in allowed:
-            raise ValueError(f"unknown axis {name!r}; allowed: {', '.join(allowed)}")
-        arr = _axis_values(name, v)
-        if name == "omega":
-            check_omegas(arr, "axis 'omega'")
-        else:
-            for x in arr:  # each value validated: the error names the field and its range
-                try:
-                    _apply(system, {name: float(x)})
-                except ValueError as exc:
-                    raise ValueError(f"axis {name!r}: value {x:g} rejected: {exc}") from None
-        dims.append(name)
-        values.append(tuple(float(x) for x in arr))
+    checked = checked_axes(system, axes)
+    dims = list(checked)
+    values = [tuple(float(x) for x in arr) for arr in checked.values()]
     if "omega" in dims:
         if omega is not None:
             raise ValueError("omega is an axis: do not also give omega=")
@@ -601,6 +625,11 @@ def open_map(store: str | Path):
     return _with_motion(ds)
 
 
+def not_settled(ds):
+    """Where a computed point's record was not settled (its class is a guess): a bool DataArray."""
+    return ds.computed & ~ds.failed & (ds.settled == 0)
+
+
 # -- executors ---------------------------------------------------------------------------------
 _CANCELLED = (concurrent.futures.CancelledError, asyncio.CancelledError)
 
@@ -842,6 +871,50 @@ def _axis_label(name: str) -> str:
     return f"{name} ({field.description})" if field is not None and field.description else name
 
 
+def axis_limits(name: str) -> tuple[float, float]:
+    """The allowed range of an axis (its field's bounds, ±inf where open): a map's cells stop there."""
+    from geardyn.config import Key, bounds
+    from geardyn.options import OMEGA_MAX, OMEGA_MIN
+    from geardyn.system import TEHarmonic
+
+    if name == "omega":
+        return OMEGA_MIN, OMEGA_MAX
+    fields = TEHarmonic.model_fields if name == "te_amplitude" else GearBearingSystem.model_fields
+    info = fields["amplitude" if name == "te_amplitude" else name]
+    b = bounds(Key(name, info, (name,)))
+    return b.get("ge", b.get("gt", -math.inf)), b.get("le", b.get("lt", math.inf))
+
+
+def cell_edges(values, limits: tuple[float, float]) -> np.ndarray:
+    """Edges of the cells around monotonic axis values (midway between neighbours, the outer
+    ones as far out as the inner ones), clipped to the axis's allowed range: a cell at μ = 0
+    does not reach into μ < 0."""
+    v = np.asarray(values, dtype=float)
+    if v.size < 2:
+        raise ValueError("cell edges need at least 2 values")
+    mid = (v[1:] + v[:-1]) / 2
+    edges = np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
+    return np.clip(edges, *limits)
+
+
+def _hatch(ax, xe, ye, mask, color: str) -> None:
+    """Hatch the cells where `mask` (y × x) holds."""
+    from matplotlib.patches import Rectangle
+
+    for i, j in zip(*np.nonzero(mask)):
+        ax.add_patch(
+            Rectangle(
+                (xe[j], ye[i]),
+                xe[j + 1] - xe[j],
+                ye[i + 1] - ye[i],
+                fill=False,
+                hatch=NOT_SETTLED_HATCH,
+                edgecolor=color,
+                lw=0,
+            )
+        )
+
+
 def _class_order(name: str) -> tuple:
     if name.startswith("P-"):
         return (0, int(name[2:].split(" ")[0]))
@@ -874,6 +947,8 @@ def plot_parameter_map(ds, x: str = "omega", y: str = "mu", mark_y: float | None
         fixed[d] = float(ds[d].sel({d: value}, method="nearest"))
     sub = ds.drop_dims("chunk", errors="ignore").sel(fixed).transpose(y, x)
     xv, yv = sub[x].values, sub[y].values
+    xe, ye = cell_edges(xv, axis_limits(x)), cell_edges(yv, axis_limits(y))
+    unsettled = not_settled(sub).values
     codes, computed = sub.motion_code.values, sub.computed.values
     failed = sub.failed.values
     motion = np.vectorize(motion_name)(codes, map_section_unit(ds))
@@ -885,19 +960,25 @@ def plot_parameter_map(ds, x: str = "omega", y: str = "mu", mark_y: float | None
     with plt.rc_context(STYLE):
         fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11.0, 4.4), layout="constrained", sharey=True)
         ax1.pcolormesh(
-            xv,
-            yv,
+            xe,
+            ye,
             index,
             cmap=ListedColormap([colors[c] for c in classes]),
             norm=BoundaryNorm(np.arange(len(classes) + 1) - 0.5, len(classes)),
-            shading="nearest",
+            shading="flat",
             rasterized=True,
         )
         mesh = ax2.pcolormesh(
-            xv, yv, 100 * sub.disengagement_ratio.values, cmap="viridis", shading="nearest", rasterized=True
+            xe, ye, 100 * sub.disengagement_ratio.values, cmap="viridis", shading="flat", rasterized=True
         )
         fig.colorbar(mesh, ax=ax2, label="disengagement ratio (%)")
         handles = [Patch(facecolor=colors[c], edgecolor="0.6", label=c) for c in classes]
+        if unsettled.any():
+            for ax, color in ((ax1, "0.15"), (ax2, "0.6")):  # seen on class colours and on viridis
+                _hatch(ax, xe, ye, unsettled, color)
+            n = int(unsettled.sum())
+            label = f"not settled ({n} of {unsettled.size}): class uncertain"
+            handles.append(Patch(facecolor="white", edgecolor="0.15", hatch=NOT_SETTLED_HATCH, label=label))
         if mark_y is not None and min(yv) <= mark_y <= max(yv):
             for ax, color in ((ax1, "k"), (ax2, "w")):
                 ax.axhline(mark_y, color=color, ls="--", lw=1.2)

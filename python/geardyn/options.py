@@ -46,6 +46,9 @@ OMEGA_MIN, OMEGA_MAX = _core.OMEGA_RANGE
 #: otherwise: mesh periods discarded, recorded, and of the Lyapunov estimate of aperiodic motion.
 CLASSIFICATION = {"transient": 500, "record": 200, "lyapunov_periods": 200}
 
+#: What to do about a motion whose record's two halves disagree (settled = 0: its class is a guess).
+NOT_SETTLED_HINT = "their records' halves disagree: a longer --transient"
+
 #: Defaults of a frequency response (geardyn.frequency): the Ω grid (wide enough for the
 #: superharmonic resonances near Ω = 1/3 and 1/2, fine enough to resolve them), mesh periods
 #: discarded (each value starts from the last one's state, so fewer than a classification's)
