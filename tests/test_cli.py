@@ -165,6 +165,38 @@ def test_bifurcation_command_and_resume(tmp_path):
     np.testing.assert_array_equal(first.section_delta.values, again.section_delta.values)
 
 
+def test_bifurcation_names_values_not_settled_in_its_table_and_figure(tmp_path):
+    """A short transient leaves some records unsettled: the console, intervals_<model>.txt and
+    the diagram all say which Ω values (the diagram: a dotted line each, one legend entry)."""
+    from geardyn import plots
+
+    args = ["bifurcation", "--omega", "0.94:1.0:8", "--transient", "50", "--record", "32", "--threads", "1"]
+    r = runner.invoke(app, [*args, "--out", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    ds = read_netcdf(tmp_path / "bifurcation_dtvms.nc")
+    bad = ds.omega.values[ds.settled.sel(direction="up").values == 0]
+    assert bad.size  # the transient is short
+    notes = [line.strip() for line in r.output.splitlines() if "not settled" in line]
+    assert len(notes) == 1 and notes[0].startswith(f"{bad.size} values not settled (Ω = {bad[0]:.5g}")
+    assert notes[0].endswith("a longer --transient")
+    assert notes[0] in (tmp_path / "intervals_dtvms.txt").read_text().splitlines()
+    ax = plots.plot_bifurcation({"DTVMS": ds}).axes[0]
+    marked = [ln.get_xdata()[0] for ln in ax.lines if ln.get_linestyle() == ":"]
+    np.testing.assert_allclose(marked, bad)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert f"not settled ({bad.size} values)" in labels
+
+
+def test_bifurcation_refuses_a_stiffness_model_given_twice_before_any_work(tmp_path):
+    out = tmp_path / "out"
+    args = ["bifurcation", "--omega", "0.9,0.91", "--stiffness", "dtvms", "--stiffness", "dtvms"]
+    r = runner.invoke(app, [*args, "--stiffness", "fttvms", "--out", str(out)])
+    assert r.exit_code == 2
+    assert r.output.startswith("error: --stiffness dtvms given twice: name each model once")
+    assert r.output.count("\n") == 1, r.output  # one line, no progress bar
+    assert not out.exists()  # nothing computed, no checkpoint
+
+
 def test_bifurcation_takes_the_method_and_records_it(tmp_path):
     """`--method dopri5` (e.g. to reproduce results made before DOP853 became the default): the
     sweep runs with it and its dataset says so; the default is the core's."""

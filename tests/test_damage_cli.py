@@ -55,6 +55,57 @@ def test_damage_files_hold_the_numbers_printed(crack_run):
     assert np.all(side > 1e-6 * float(spectrum.sel(order=z1)))  # sidebands at the shaft order
 
 
+#: A made-up reducer whose cases at Ω = 0.6 settle only after a longer transient than 5 revolutions.
+SLOW_PAIR = """
+[pair]
+module = 0.003
+pressure_angle_deg = 20.0
+face_width = 0.030
+pinion = { z = 21, profile_shift = 0.2, bore_radius = 0.012 }
+gear = { z = 62, profile_shift = 0.0, bore_radius = 0.030 }
+
+[stiffness]
+mu = 0.07
+
+[system]
+stiffness = "dtvms"
+mass_pinion = 0.9
+mass_gear = 7.5
+bearing_stiffness_pinion = 4.0e8
+bearing_stiffness_gear = 5.0e8
+bearing_damping_pinion = 2.5e3
+bearing_damping_gear = 3.0e3
+load_torque = 30.0
+half_backlash = 5.0e-5
+te_amplitude = 8.0e-6
+mesh_damping_ratio = 0.03
+"""
+
+
+def test_the_table_and_figure_say_which_cases_are_not_settled(tmp_path):
+    from geardyn.plots import NOT_SETTLED_LINE, plot_damage_indicators
+
+    (tmp_path / "pair.toml").write_text(SLOW_PAIR)
+    out = tmp_path / "out"
+    args = ["--config", "pair.toml", "--crack-depth", "0:0.002:3", "--omega", "0.6", "--transient", "5"]
+    r = geardyn("damage", *args, "--out", out, cwd=tmp_path, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    study = read_netcdf(out / "damage.nc")
+    settled = [str(v) for v in study.settled.values]
+    assert "not settled" in settled  # the transient is short
+    lines = r.stdout.splitlines()
+    header = next(i for i, line in enumerate(lines) if "motion" in line)
+    words = lines[header].split()
+    assert words[words.index("motion") + 1] == "settled"
+    for i, line in enumerate(lines[header + 1 : header + 4]):
+        assert f" {study.motion.values[i]:>16} {settled[i]:>11} " in line
+    n = settled.count("not settled")
+    assert f"{n} of 3 cases not settled; their records' halves disagree: a longer --transient" in lines
+    ax = plot_damage_indicators(study).axes[0]
+    dotted = [ln for ln in ax.lines if ln.get_linestyle() == NOT_SETTLED_LINE["ls"]]
+    assert len(dotted) == n
+
+
 BAD = [
     (["--revolutions", "1"], "give one of --crack-depth or --spall-length"),
     (["--crack-depth", "0:1e-3:2", "--spall-length", "0:1e-3:2"], "give one of"),

@@ -27,6 +27,7 @@ from geardyn.options import (
     DAMAGE_DEFAULTS,
     DEFAULT_METHOD,
     FREQUENCY_DEFAULTS,
+    NOT_SETTLED_HINT,
     RESPONSE_PERIODS,
     SETTLE_MIN_POINTS,
 )
@@ -417,6 +418,7 @@ def bifurcation(
 
     conf = _resolve(preset, config, sets)
     grid = _omega_grid(omega)
+    stiffness = _run(jobs.stiffness_models, conf, stiffness)  # refused before --out is taken
     s = _sweep_job(
         out,
         as_json,
@@ -444,13 +446,7 @@ def bifurcation(
         for d, runs in m["intervals"].items():
             lines.append(f"{model}, {d} sweep:")
             lines += [f"  {r['motion']:<15} ({r['start']:.4f}, {r['end']:.4f})" for r in runs]
-            for what, values, hint in (
-                ("not settled", m["not_settled"][d], "their records' halves disagree: a longer --transient"),
-                ("failed", m["failed"][d], "see the `error` variable of the dataset"),
-            ):
-                if values:
-                    shown = ", ".join(f"{v:.5g}" for v in values[:6]) + (", …" if len(values) > 6 else "")
-                    lines.append(f"  {len(values)} values {what} (Ω = {shown}); {hint}")
+            lines += [f"  {note}" for note in jobs.sweep_notes(m, d)]
     lines.append(f"wrote {len(s['files'])} files to {out}")
     _report(s, as_json, lines)
 
@@ -694,16 +690,19 @@ def _damage_lines(s: dict, out: Path) -> list[str]:
     lines = [
         f"{q.replace('_', ' ')} on {s['gear']} tooth {s['tooth']}, Ω = {s['omega']:g}, "
         f"{s['revolutions']} revolutions recorded per case; DTE indicators",
-        f"{q.split('_')[1] + ' (mm)':>11} {'mean k_m':>10} {'min k_m':>10} {'motion':>16} {'RMS (µm)':>9} "
-        f"{'kurt.':>6} {'FM0':>6} {'FM4':>7} {'NA4':>7} {'sidebands':>9}",
+        f"{q.split('_')[1] + ' (mm)':>11} {'mean k_m':>10} {'min k_m':>10} {'motion':>16} {'settled':>11} "
+        f"{'RMS (µm)':>9} {'kurt.':>6} {'FM0':>6} {'FM4':>7} {'NA4':>7} {'sidebands':>9}",
     ]
     for i, v in enumerate(s[f"{q}_m"]):
         k_mean, k_min = s["mean_mesh_stiffness_N_per_m"][i], s["min_mesh_stiffness_N_per_m"][i]
         lines.append(
-            f"{v * 1e3:>11.4g} {k_mean:>10.4e} {k_min:>10.4e} {s['motion'][i]:>16} "
+            f"{v * 1e3:>11.4g} {k_mean:>10.4e} {k_min:>10.4e} {s['motion'][i]:>16} {s['settled'][i]:>11} "
             f"{s['dte_rms_m'][i] * 1e6:>9.4g} {num(s['dte_kurtosis'][i]):>6} {num(s['dte_fm0'][i]):>6} "
             f"{num(s['dte_fm4'][i]):>7} {num(s['dte_na4'][i]):>7} {num(s['dte_sideband_ratio'][i], '.3e'):>9}"
         )
+    unsettled = s["settled"].count("not settled")
+    if unsettled:
+        lines.append(f"{unsettled} of {len(s['settled'])} cases not settled; {NOT_SETTLED_HINT}")
     lines.append(f"wrote {len(s['files'])} files to {out}  ({s['wall_time_s']:.1f} s)")
     return lines
 

@@ -17,7 +17,7 @@ from geardyn.analysis import run_option
 from geardyn.config import stiffness_settings
 from geardyn.geometry import GearPair
 from geardyn.io import to_json, write_netcdf
-from geardyn.options import CLASSIFICATION, DEFAULT_METHOD, response_periods
+from geardyn.options import CLASSIFICATION, DEFAULT_METHOD, NOT_SETTLED_HINT, response_periods
 from geardyn.outdir import copy_file, result_files, write_csv, write_text
 from geardyn.stiffness import fourier_fit, mesh_stiffness
 from geardyn.stiffness.mesh import GEARS
@@ -369,6 +369,19 @@ def disengagement(
     return {**summary, "files": result_files(out)}
 
 
+def stiffness_models(config: dict, stiffness: list[str] | None) -> list[str]:
+    """The stiffness models a sweep job overlays (default: the config's), each named once: a
+    model given twice would be swept twice into the same files."""
+    models = list(stiffness or [GearBearingSystem.from_config(config).stiffness])
+    twice = [m for i, m in enumerate(models) if m in models[:i]]
+    if twice:
+        raise ValueError(
+            f"--stiffness {twice[0]} given twice: name each model once "
+            "(e.g. --stiffness dtvms --stiffness fttvms)"
+        )
+    return models
+
+
 def bifurcation(
     config: dict,
     out: Path,
@@ -388,7 +401,8 @@ def bifurcation(
     method: str = DEFAULT_METHOD,
 ) -> dict:
     """Bifurcation job: one sweep per stiffness model, data written as it goes (checkpoint),
-    the diagram (models overlaid when several), the interval table. `resume` continues the
+    the diagram (models overlaid when several), the interval table; both name the values not
+    settled or failed (`sweep_notes`; the diagram: a dotted line each). `resume` continues the
     checkpoints in `out`, `overwrite` discards them (see geardyn.sweep.bifurcation)."""
     from geardyn.analysis import format_intervals, intervals
     from geardyn.io import preload
@@ -398,7 +412,7 @@ def bifurcation(
     preload(["geardyn.plots"])  # matplotlib, imported while the sweep computes
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    models = stiffness or [GearBearingSystem.from_config(config).stiffness]
+    models = stiffness_models(config, stiffness)
     results, summary = {}, {}
     for model in models:
         system = system_of(config, model)
@@ -425,11 +439,7 @@ def bifurcation(
         results[model] = ds
         dirs = list(ds.direction.values)
         table = {d: intervals(ds, d) for d in dirs}
-        write_text(
-            out / f"intervals_{model}.txt",
-            "\n\n".join(f"{model}, {d} sweep\n{format_intervals(r)}" for d, r in table.items()) + "\n",
-        )
-        summary[model] = {
+        m = summary[model] = {
             "stiffness_scale_N_per_m": ds.attrs["stiffness_scale_N_per_m"],
             "stiffness_scale": ds.attrs["stiffness_scale"],
             "intervals": {d: [r.__dict__ for r in rs] for d, rs in table.items()},
@@ -438,6 +448,14 @@ def bifurcation(
             "disengagement_ratio": {d: ds.disengagement_ratio.sel(direction=d).values.tolist() for d in dirs},
             "wall_time_s": ds.attrs["wall_time_s"],
         }
+        write_text(
+            out / f"intervals_{model}.txt",
+            "\n\n".join(
+                "\n".join([f"{model}, {d} sweep", format_intervals(r), *sweep_notes(m, d)])
+                for d, r in table.items()
+            )
+            + "\n",
+        )
     from geardyn import plots
 
     for d in results[models[0]].direction.values:
@@ -456,6 +474,25 @@ def bifurcation(
         "models": summary,
         "files": result_files(out),
     }
+
+
+#: The values of a sweep whose class is a guess or missing: (what, summary key, what to do).
+SWEEP_NOTES = (
+    ("not settled", "not_settled", NOT_SETTLED_HINT),
+    ("failed", "failed", "see the `error` variable of the dataset"),
+)
+
+
+def sweep_notes(m: dict, direction: str) -> list[str]:
+    """Lines naming the Ω values of one direction of a model's sweep summary (`bifurcation`)
+    that were not settled or failed, with what to do: in the console and the interval table."""
+    lines = []
+    for what, key, hint in SWEEP_NOTES:
+        values = m[key][direction]
+        if values:
+            shown = ", ".join(f"{v:.5g}" for v in values[:6]) + (", …" if len(values) > 6 else "")
+            lines.append(f"{len(values)} values {what} (Ω = {shown}); {hint}")
+    return lines
 
 
 def _where(ds, direction: str, mask) -> list[float]:

@@ -400,6 +400,19 @@ def shade_bands(ax, bands, x, label: str | None = "hysteresis (up ≠ down)") ->
         )
 
 
+#: How a bifurcation diagram marks the parameter values whose record was not settled.
+NOT_SETTLED_LINE = {"color": "0.55", "lw": 0.6, "ls": ":", "zorder": 0}
+
+
+def _mark_not_settled(ax, values, model: str | None = None, noun: str = "values") -> None:
+    """A dotted vertical line at each value whose record was not settled (its class and numbers
+    are a transient's), one legend entry counting them (per `model` when several are overlaid)."""
+    for i, v in enumerate(values):
+        which = f"{model}, " if model else ""
+        label = f"not settled ({which}{len(values)} {noun})" if i == 0 else None
+        ax.axvline(v, label=label, **NOT_SETTLED_LINE)
+
+
 def plot_bifurcation(datasets: dict, direction: str = "up", variable: str | None = None, bands=()):
     """Section points against the sweep parameter, coloured by motion class (one dataset) or by
     model (several, overlaid), with the disengagement ratio below on the same axis. `variable`
@@ -435,6 +448,7 @@ def plot_bifurcation(datasets: dict, direction: str = "up", variable: str | None
                 sel = motion == name
                 ax.scatter(xx[sel].ravel(), y[sel].ravel(), s=0.8, color=c, label=name, lw=0)
         ax2.plot(x, sub.disengagement_ratio.values * 100, lw=1.0, label=label)
+        _mark_not_settled(ax, x[sub.settled.values == 0], label if overlay else None)
     if len(bands):
         shade_bands(ax, bands, x)
         shade_bands(ax2, bands, x, label=None)
@@ -609,7 +623,8 @@ def _severity_mm(study) -> tuple[np.ndarray, str]:
 
 def plot_damage_indicators(study):
     """The condition indicators of every signal against the damage severity (one panel per
-    indicator; the RMS relative to the first case), with the mesh stiffness's mean and minimum."""
+    indicator; the RMS relative to the first case), with the mesh stiffness's mean and minimum;
+    a dotted line at each case whose record was not settled."""
     x, xlabel = _severity_mm(study)
     signals = [s for s in SIGNAL_LABELS if f"{s}_rms" in study]
     with plt.rc_context(STYLE):
@@ -624,6 +639,8 @@ def plot_damage_indicators(study):
     ax.plot(x, study.mean_mesh_stiffness.values / GIGA, "s-", ms=3, color="k", label="mean k_m")
     ax.plot(x, study.min_mesh_stiffness.values / GIGA, "v--", ms=3, color="0.4", label="min k_m")
     ax.set_ylabel("mesh stiffness (10⁸ N/m)")
+    for ax in panels[: len(INDICATOR_LABELS)]:  # the indicators come from the responses
+        _mark_not_settled(ax, x[study.settled.values == "not settled"], noun="cases")
     for ax in panels[len(INDICATOR_LABELS) + 1 :]:
         ax.set_visible(False)
     for ax in axes[-1]:
