@@ -448,7 +448,8 @@ def plot_bifurcation(datasets: dict, direction: str = "up", variable: str | None
                 sel = motion == name
                 ax.scatter(xx[sel].ravel(), y[sel].ravel(), s=0.8, color=c, label=name, lw=0)
         ax2.plot(x, sub.disengagement_ratio.values * 100, lw=1.0, label=label)
-        _mark_not_settled(ax, x[sub.settled.values == 0], label if overlay else None)
+        if "settled" in sub:  # (datasets written before it was recorded have none)
+            _mark_not_settled(ax, x[sub.settled.values == 0], label if overlay else None)
     if len(bands):
         shade_bands(ax, bands, x)
         shade_bands(ax2, bands, x, label=None)
