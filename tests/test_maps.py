@@ -270,17 +270,24 @@ def test_cli_refuses_bad_axes(tmp_path):
     assert not (tmp_path / "y.zarr").exists()
 
 
+AFTER_OMEGA = ["--axis", "omega=0.6:0.9:8", "--axis"]  # then the axis under test
+
+
 @pytest.mark.parametrize(
-    "axis, message",
+    "args, message",
     [
-        ("mu=0:0.9:3", "--axis mu = 0.9: must be at most 0.5 (allowed: 0 ≤ mu ≤ 0.5)"),
-        ("half_backlash=-1e-5:1e-4:3", "--axis half_backlash = -1e-05: must be above 0 m (allowed: 0 m <"),
-        ("te_amplitude=0,2e-3", "--axis te_amplitude = 0.002: must be at most 0.001 m"),
+        ([*AFTER_OMEGA, "mu=0:0.9:3"], "--axis mu = 0.9: must be at most 0.5 (allowed: 0 ≤ mu ≤ 0.5)"),
+        (
+            [*AFTER_OMEGA, "half_backlash=-1e-5:1e-4:3"],
+            "--axis half_backlash = -1e-05: must be above 0 m (allowed: 0 m <",
+        ),
+        ([*AFTER_OMEGA, "te_amplitude=0,2e-3"], "--axis te_amplitude = 0.002: must be at most 0.001 m"),
+        (["--axis", "mu=0,0.1", "--omega", "5000"], "--omega = 5000 is outside [0.001, 1000]"),
     ],
 )
-def test_cli_refuses_an_axis_value_out_of_range_in_one_line(tmp_path, axis, message):
+def test_cli_refuses_an_axis_value_out_of_range_in_one_line(tmp_path, args, message):
     store = tmp_path / "m.zarr"
-    r = CliRunner().invoke(app, ["map", "--axis", "omega=0.6:0.9:8", "--axis", axis, "--store", str(store)])
+    r = CliRunner().invoke(app, ["map", *args, "--store", str(store)])
     assert r.exit_code == 2
     assert r.output.startswith(f"error: {message}") and r.output.count("\n") == 1, r.output  # no progress bar
     assert not store.exists()

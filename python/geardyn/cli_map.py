@@ -71,7 +71,7 @@ def run_map(
     `mark_mu` draws the paper's μ on the figure (default: only for the paper's configs)."""
     from geardyn import plots
     from geardyn.maps import checked_axes, map_section_unit, not_settled, parameter_map, plot_parameter_map
-    from geardyn.options import motion_name
+    from geardyn.options import check_omega, motion_name
     from geardyn.system import GearBearingSystem
 
     if scheduler is not None and workers is not None:
@@ -91,6 +91,8 @@ def run_map(
         mark_mu = paper_mu()
     system = GearBearingSystem.from_config(config)
     axes = checked_axes(system, axes, label="--axis {}")  # refused before a cluster starts
+    if omega is not None:
+        check_omega(omega, name="--omega")
     store = Path(store)
     out = Path(out) if out is not None else store.parent
     cluster = client = None
