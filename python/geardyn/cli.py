@@ -28,6 +28,7 @@ from geardyn.options import (
     DAMAGE_DEFAULTS,
     DEFAULT_METHOD,
     FREQUENCY_DEFAULTS,
+    NOT_SETTLED_HINT,
     RESPONSE_PERIODS,
     SETTLE_MIN_POINTS,
 )
@@ -334,7 +335,8 @@ def _omega_grid(text: str):
 @contextlib.contextmanager
 def _chain_progress(as_json: bool, unit: str = "chains") -> Iterator:
     """A progress bar per stiffness model over the chains of a sweep (or other `unit`s of work;
-    none with --json); yields the callback progress(model, done, total)."""
+    none with --json); yields the callback progress(model, done, total). The bars start with
+    the first report of work: a refusal before it prints none (not even a blank line)."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     columns = (
@@ -345,18 +347,21 @@ def _chain_progress(as_json: bool, unit: str = "chains") -> Iterator:
         TextColumn("ETA"),
         TimeRemainingColumn(),
     )
-    with contextlib.ExitStack() as shown:
-        bar, tasks = None, {}
+    bar = Progress(*columns, transient=as_json, disable=as_json)
+    tasks: dict = {}
 
-        def progress(model, done, total):
-            nonlocal bar
-            if bar is None:  # shown from the first report on: a refusal before any work prints none
-                bar = shown.enter_context(Progress(*columns, transient=as_json, disable=as_json))
-            if model not in tasks:
-                tasks[model] = bar.add_task(model, total=total)
-            bar.update(tasks[model], completed=done)
+    def progress(model, done, total):
+        if not tasks:
+            bar.start()
+        if model not in tasks:
+            tasks[model] = bar.add_task(model, total=total)
+        bar.update(tasks[model], completed=done, total=total)
 
+    try:
         yield progress
+    finally:
+        if tasks:
+            bar.stop()
 
 
 def _sweep_job(out: Path, as_json: bool, kept: str, label: str | None, job, *args, **kwargs) -> dict:
@@ -416,6 +421,7 @@ def bifurcation(
 
     conf = _resolve(preset, config, sets)
     grid = _omega_grid(omega)
+    stiffness = _run(jobs.stiffness_models, conf, stiffness)  # refused before --out is taken
     s = _sweep_job(
         out,
         as_json,
@@ -443,13 +449,7 @@ def bifurcation(
         for d, runs in m["intervals"].items():
             lines.append(f"{model}, {d} sweep:")
             lines += [f"  {r['motion']:<15} ({r['start']:.4f}, {r['end']:.4f})" for r in runs]
-            for what, values, hint in (
-                ("not settled", m["not_settled"][d], "their records' halves disagree: a longer --transient"),
-                ("failed", m["failed"][d], "see the `error` variable of the dataset"),
-            ):
-                if values:
-                    shown = ", ".join(f"{v:.5g}" for v in values[:6]) + (", …" if len(values) > 6 else "")
-                    lines.append(f"  {len(values)} values {what} (Ω = {shown}); {hint}")
+            lines += [f"  {note}" for note in jobs.sweep_notes(m, d)]
     lines.append(f"wrote {len(s['files'])} files to {out}")
     _report(s, as_json, lines)
 
@@ -693,16 +693,19 @@ def _damage_lines(s: dict, out: Path) -> list[str]:
     lines = [
         f"{q.replace('_', ' ')} on {s['gear']} tooth {s['tooth']}, Ω = {s['omega']:g}, "
         f"{s['revolutions']} revolutions recorded per case; DTE indicators",
-        f"{q.split('_')[1] + ' (mm)':>11} {'mean k_m':>10} {'min k_m':>10} {'motion':>16} {'RMS (µm)':>9} "
-        f"{'kurt.':>6} {'FM0':>6} {'FM4':>7} {'NA4':>7} {'sidebands':>9}",
+        f"{q.split('_')[1] + ' (mm)':>11} {'mean k_m':>10} {'min k_m':>10} {'motion':>16} {'settled':>11} "
+        f"{'RMS (µm)':>9} {'kurt.':>6} {'FM0':>6} {'FM4':>7} {'NA4':>7} {'sidebands':>9}",
     ]
     for i, v in enumerate(s[f"{q}_m"]):
         k_mean, k_min = s["mean_mesh_stiffness_N_per_m"][i], s["min_mesh_stiffness_N_per_m"][i]
         lines.append(
-            f"{v * 1e3:>11.4g} {k_mean:>10.4e} {k_min:>10.4e} {s['motion'][i]:>16} "
+            f"{v * 1e3:>11.4g} {k_mean:>10.4e} {k_min:>10.4e} {s['motion'][i]:>16} {s['settled'][i]:>11} "
             f"{s['dte_rms_m'][i] * 1e6:>9.4g} {num(s['dte_kurtosis'][i]):>6} {num(s['dte_fm0'][i]):>6} "
             f"{num(s['dte_fm4'][i]):>7} {num(s['dte_na4'][i]):>7} {num(s['dte_sideband_ratio'][i], '.3e'):>9}"
         )
+    unsettled = s["settled"].count("not settled")
+    if unsettled:
+        lines.append(f"{unsettled} of {len(s['settled'])} cases not settled; {NOT_SETTLED_HINT}")
     lines.append(f"wrote {len(s['files'])} files to {out}  ({s['wall_time_s']:.1f} s)")
     return lines
 
