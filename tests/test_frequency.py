@@ -14,6 +14,7 @@ import pytest
 import geardyn as gd
 from geardyn import iso6336
 from geardyn.frequency import bands_of, frequency_response, static_deflection
+from geardyn.io import read_netcdf
 
 GEARDYN = Path(sys.executable).with_name("geardyn")
 DATA = Path(__file__).parent / "data"
@@ -217,3 +218,144 @@ def test_ks1991_preset_shows_the_classic_jump(tmp_path):
     jumps = [b for b in s["jump_bands"] if b["jump"]]
     assert jumps, "no jump band on the ks1991 preset"
     assert all(b["located"] for b in jumps)
+
+
+#: A z21/z62 pair whose up and down sweeps meet coexisting aperiodic attractors.
+Z21_Z62 = DATA / "z21_z62.toml"
+
+
+def strict_json(text: str):
+    """json.loads that refuses NaN and ±Infinity (not JSON)."""
+
+    def refuse(name):
+        raise ValueError(f"not strict JSON: {name}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+@pytest.fixture(scope="module")
+def coexisting(tmp_path_factory):
+    """`geardyn frequency-response` over 0.2–1.6 (401 values) of the z21/z62 pair, run as the
+    real executable: (console text, the saved dataset)."""
+    out = tmp_path_factory.mktemp("z21") / "fr"
+    r = subprocess.run(
+        [GEARDYN, "frequency-response", "--config", Z21_Z62, "--omega", "0.2:1.6:401", "--out", out],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert r.returncode == 0, r.stderr
+    return r.stdout, read_netcdf(out / "frequency_response.nc")
+
+
+def band_at(bands, omega):
+    return next(b for b in bands if b["start"] <= omega <= b["end"])
+
+
+def test_aperiodic_sweeps_on_different_attractors_are_one_band(coexisting):
+    """At Ω = 0.382 and 0.3855 both sweeps are aperiodic and settled, the up one with 1 impact
+    per period (2.5 µm), the down one with 2 (16 µm): inside the band around them, not a gap
+    splitting it; from Ω ≈ 1.5685 to the end the two sweeps sit on chaotic attractors 47 µm
+    and 84 µm: a band, open at the end of the grid."""
+    _, fr = coexisting
+    bands = bands_of(fr)
+    for omega in (0.382, 0.3855):
+        i = int(np.argmin(np.abs(fr.omega.values - omega)))
+        assert set(fr.motion[:, i].values) == {"aperiodic"} and set(fr.settled[:, i].values) == {1}
+        assert fr.impacts_per_period[:, i].values.round().tolist() == [1, 2]
+        b = band_at(bands, omega)
+        assert b["start"] < 0.375 and b["end"] > 0.389 and b["jump"] and b["located"]
+    last = bands[-1]
+    assert last["end"] == pytest.approx(1.6) and last["start"] < 1.58 and last["jump"]
+    assert last["upper_bracket"][1] is None and last["open_edges"] == ["upper"] and not last["located"]
+
+
+def test_frequency_response_says_what_it_does_not_know(coexisting):
+    """The console counts the values not settled per sweep with their Ω, says when a band
+    reaches the end of the grid or an edge rests on a value not settled, and calls a peak on
+    the last value the end of the grid."""
+    text, fr = coexisting
+    for d in ("up", "down"):
+        n = int((fr.settled.sel(direction=d) == 0).sum())
+        assert n > 0 and f"{n} of 401 values not settled (Ω = " in text
+    assert "a longer --transient" in text
+    assert "upper edge open: the band reaches the end of the grid" in text
+    assert "on a value not settled" in text
+    up_peak = next(line for line in text.splitlines() if line.startswith("  up sweep: peak"))
+    assert "at Ω = 1.6000 (the end of the grid" in up_peak
+
+
+def test_an_open_edge_is_null_in_strict_json(tmp_path):
+    """A grid starting inside the torsional jump band: its lower edge is open, null in the
+    summary and in the NetCDF attributes (not NaN), and every *_json attribute and the
+    --json summary parse with a strict parser."""
+    out = tmp_path / "fr"
+    r = subprocess.run(
+        [
+            GEARDYN,
+            "frequency-response",
+            "--config",
+            TORSIONAL,
+            "--omega",
+            "0.7:1.0:31",
+            "--out",
+            out,
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert r.returncode == 0, r.stderr
+    attrs = read_netcdf(out / "frequency_response.nc").attrs
+    texts = {k: v for k, v in attrs.items() if k.endswith("_json")}
+    assert {"jump_bands_json", "iso_json"} <= set(texts)
+    for text in texts.values():
+        strict_json(text)
+    (band,) = strict_json(r.stdout)["jump_bands"]
+    assert band["lower_bracket"] == [None, 0.7] and band["open_edges"] == ["lower"] and not band["located"]
+    assert strict_json(attrs["jump_bands_json"]) == [band]
+
+
+@pytest.fixture(scope="module")
+def open_band(torsional):
+    """A grid starting inside the torsional band, with a transient too short for some values."""
+    return frequency_response(torsional, np.linspace(0.7, 1.0, 16), transient=20, record=20)
+
+
+def legend_texts(fig) -> list[str]:
+    return [t.get_text() for legend in fig.legends for t in legend.get_texts()]
+
+
+def test_the_figure_marks_open_bands_and_values_not_settled(open_band):
+    """The band open at the grid's start is hatched and says so in the legend; every value a
+    sweep did not settle at carries a hollow marker."""
+    from geardyn import plots
+
+    (band,) = bands_of(open_band)
+    assert band["open_edges"] == ["lower"]
+    fig = plots.plot_frequency_response({"": open_band})
+    ax = fig.axes[0]
+    hatched = [p for p in ax.patches if p.get_hatch()]
+    assert (
+        len(hatched) == 1
+        and hatched[0].get_x() < band["start"] < band["end"] < hatched[0].get_x() + hatched[0].get_width()
+    )
+    assert "hysteresis band open at the grid's end" in legend_texts(fig)
+    hollow = [line for line in ax.lines if line.get_marker() == "o" and line.get_markerfacecolor() == "none"]
+    assert sum(len(line.get_xdata()) for line in hollow) == int((open_band.settled == 0).sum()) > 0
+    assert "not settled (hollow markers)" in legend_texts(fig)
+
+
+def test_compared_responses_shade_each_ones_bands(open_band, jump):
+    """Overlaid responses (`geardyn compare`): each one's bands shaded in its colour, named."""
+    from geardyn import plots
+
+    fig = plots.plot_frequency_response({"short": open_band, "full": jump})
+    colours = {tuple(p.get_facecolor()[:3]) for p in fig.axes[0].patches}
+    assert len(fig.axes[0].patches) == 2 and len(colours) == 2
+    texts = legend_texts(fig)
+    assert (
+        "hysteresis band open at the grid's end, short" in texts
+        and "hysteresis band (up ≠ down), full" in texts
+    )

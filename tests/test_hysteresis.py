@@ -8,15 +8,16 @@ import pytest
 import xarray as xr
 
 import geardyn as gd
-from geardyn.analysis import HysteresisBand, hysteresis_bands, same_section_set
+from geardyn.analysis import SEPARATION_GAP, HysteresisBand, hysteresis_bands, same_section_set
 from geardyn.sweep import bifurcation, motion_name
 
 TOL = 1e-5
 A, B = np.array([1.0, 0.5, -0.2]), np.array([0.7, 0.9, 0.1])  # two distinct P-1 fixed points
 
 
-def sweep_dataset(omega, up, down, tol=TOL):
-    """A bifurcation-like dataset: `up`, `down` are per value (motion code, section points)."""
+def sweep_dataset(omega, up, down, tol=TOL, separated=(0.0, 0.0)):
+    """A bifurcation-like dataset: `up`, `down` are per value (motion code, section points);
+    `separated`: the share of time separated of each direction (every value)."""
     n, rows = len(omega), max(len(p) for _, p in up + down)
     codes = np.zeros((2, n), dtype=np.int32)
     section = np.full((2, n, rows, 3), np.nan)
@@ -30,6 +31,7 @@ def sweep_dataset(omega, up, down, tol=TOL):
             "motion_code": (("direction", "omega"), codes),
             "motion": (("direction", "omega"), names),
             "section_state": (("direction", "omega", "sample", "state"), section),
+            "disengagement_ratio": (("direction", "omega"), np.repeat(np.array(separated)[:, None], n, 1)),
         },
         coords={"direction": ["up", "down"], "omega": np.asarray(omega, dtype=float)},
     )
@@ -63,8 +65,20 @@ def test_a_known_band_of_each_kind():
 def test_both_directions_chaotic_is_no_band():
     omega = np.linspace(0.90, 0.99, 10)
     up = [chaotic(k) for k in range(10)]
-    down = [chaotic(100 + k) for k in range(10)]  # other points, same class: indistinguishable
+    down = [chaotic(100 + k) for k in range(10)]  # other points, same class and time separated: one attractor
     assert hysteresis_bands(sweep_dataset(omega, up, down)) == []
+
+
+def test_aperiodic_motions_apart_in_their_separated_time_are_a_band():
+    """Both chaotic, but one sweep's teeth separated 27 % of the time and the other's 70 % (two
+    coexisting attractors, e.g. 1 against 2 impacts per period): a band; shares within
+    SEPARATION_GAP of each other are one attractor's records."""
+    omega = np.linspace(0.90, 0.93, 4)
+    up, down = [chaotic(k) for k in range(4)], [chaotic(100 + k) for k in range(4)]
+    (band,) = hysteresis_bands(sweep_dataset(omega, up, down, separated=(0.27, 0.70)))
+    assert (band.start, band.end, band.up, band.down) == (0.90, 0.93, ("chaotic",), ("chaotic",))
+    near = (0.75, 0.75 + 0.9 * SEPARATION_GAP)
+    assert hysteresis_bands(sweep_dataset(omega, up, down, separated=near)) == []
 
 
 def test_unresolved_values_are_no_band():

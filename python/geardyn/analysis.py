@@ -109,17 +109,27 @@ def same_section_set(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
     return bool(close.any(axis=1).all() and close.any(axis=0).all())
 
 
+#: Two aperiodic motions of one class are different attractors when the shares of time their
+#: teeth spend separated (`disengagement_ratio`) differ by more than this. Their points and RMS
+#: cannot tell them apart: records of one chaotic attractor differ in RMS by 40 % and in section
+#: region, but in that share by at most 0.09 (z21/z62 pair, 401 values over 0.2–1.6,
+#: up against down), where coexisting attractors differ by 0.13–0.6.
+SEPARATION_GAP = 0.1
+
+
 def hysteresis_mask(ds, tol: float | None = None) -> np.ndarray:
     """Per sweep value: True where the up and down sweeps differ in motion class or, both
     periodic with the same period, in their set of section points (within `tol`, default the
-    sweep's classification tolerance). Two aperiodic motions of one class cannot be told apart
-    by their points and count as the same; values where either sweep is unresolved (or failed)
-    count as no difference."""
+    sweep's classification tolerance), or, both aperiodic of one class, in their share of time
+    separated (by more than SEPARATION_GAP); values where either sweep is unresolved (or
+    failed) count as no difference."""
     tol = classification_tolerance(ds) if tol is None else tol
     up, down = ds.sel(direction="up"), ds.sel(direction="down")
     cu, cd = up.motion_code.values, down.motion_code.values
     known = (cu != 0) & (cd != 0)
     mask = known & (cu != cd)
+    separated = np.abs(up.disengagement_ratio.values - down.disengagement_ratio.values) > SEPARATION_GAP
+    mask |= known & (cu == cd) & (cu < 0) & separated
     su, sd = up.section_state.values, down.section_state.values
     for i in np.flatnonzero(known & (cu == cd) & (cu > 0)):
         mask[i] = not same_section_set(su[i], sd[i], tol)

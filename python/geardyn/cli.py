@@ -464,12 +464,12 @@ def _band_lines(bands: list[dict]) -> list[str]:
     jumps = [b for b in bands if b["jump"]]
     lines = [] if jumps else ["no jump (the up and down curves agree)"]
     for b in jumps:
-        lo, hi = b["lower_bracket"], b["upper_bracket"]
-        edge = lambda e: "open" if None in e or any(v != v for v in e) else f"in ({e[0]:.4f}, {e[1]:.4f})"  # noqa: E731
+        edges = {k: _edge(k, b[f"{k}_bracket"], b) for k in ("lower", "upper")}
+        unsettled = f"; {b['unsettled']} of its {b['count']} values not settled" if b["unsettled"] else ""
         lines.append(
-            f"jump band Ω ∈ [{b['start']:.4f}, {b['end']:.4f}] (lower edge {edge(lo)}, upper edge "
-            f"{edge(hi)}): up {', '.join(b['up'])}; down {', '.join(b['down'])}; RMS gap "
-            f"{b['rms_gap'] * 1e6:.3g} µm"
+            f"jump band Ω ∈ [{b['start']:.4f}, {b['end']:.4f}] ({edges['lower']}, {edges['upper']}): "
+            f"up {', '.join(b['up'])}; down {', '.join(b['down'])}; RMS gap {b['rms_gap'] * 1e6:.3g} µm"
+            + unsettled
         )
     if len(bands) > len(jumps):
         lines.append(
@@ -477,6 +477,40 @@ def _band_lines(bands: list[dict]) -> list[str]:
             "attractors of about the same RMS (in the JSON)"
         )
     return lines
+
+
+def _edge(which: str, bracket, band: dict) -> str:
+    """How a band's lower or upper edge is known: bracketed, open at the grid's end, or resting
+    on a value a sweep did not settle at."""
+    if which in band["open_edges"]:
+        return f"{which} edge open: the band reaches the end of the grid and may go on beyond it"
+    text = f"{which} edge in ({bracket[0]:.4f}, {bracket[1]:.4f})"
+    return text + (" on a value not settled" if which in band["unsettled_edges"] else "")
+
+
+def _value_ranges(grid, values, shown: int = 8) -> str:
+    """The grid values `values` as runs of consecutive ones, the first `shown` of them:
+    "0.3015–0.3085, 0.4240, …"."""
+    import numpy as np
+
+    at = np.flatnonzero(np.isin(grid, values))
+    runs = np.split(at, np.flatnonzero(np.diff(at) > 1) + 1) if len(at) else []
+    text = [f"{grid[r[0]]:.4f}" if len(r) == 1 else f"{grid[r[0]]:.4f}–{grid[r[-1]]:.4f}" for r in runs]
+    return ", ".join(text[:shown] + (["… (all in the JSON: not_settled)"] if len(text) > shown else []))
+
+
+def _peak_line(direction: str, omega, rms, factor) -> str:
+    """The peak of a sweep's RMS curve; a peak on the first or last value is the grid's end,
+    not a peak of the response."""
+    import numpy as np
+
+    k = int(np.nanargmax(rms))
+    at = f"Ω = {omega[k]:.4f}"
+    if k in (0, len(omega) - 1):
+        at += " (the end of the grid: the true peak may lie beyond it)"
+    return (
+        f"{direction:>4} sweep: peak RMS DTE {rms[k] * 1e6:.4g} µm at {at}; max F/W {np.nanmax(factor):.3f}"
+    )
 
 
 @app.command("frequency-response")
@@ -548,12 +582,14 @@ def frequency_response(
 
     lines = []
     for d, c in s["curves"].items():
-        rms, factor = np.asarray(c["dte_rms"]), np.asarray(c["dynamic_factor"])
+        rms, factor = np.asarray(c["dte_rms"], dtype=float), np.asarray(c["dynamic_factor"], dtype=float)
         if np.isfinite(rms).any():
-            k = int(np.nanargmax(rms))
+            lines.append(_peak_line(d, s["omega"], rms, factor))
+        if s["not_settled"][d]:
             lines.append(
-                f"{d:>4} sweep: peak RMS DTE {rms[k] * 1e6:.4g} µm at Ω = {s['omega'][k]:.4f}; "
-                f"max F/W {np.nanmax(factor):.3f}"
+                f"     {len(s['not_settled'][d])} of {len(grid)} values not settled (Ω = "
+                f"{_value_ranges(grid, s['not_settled'][d])}): their records' halves disagree; a longer "
+                "--transient"
             )
     iso = s["iso"]
     if "n_E1_rpm" in iso:

@@ -26,6 +26,7 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 from geardyn.analysis import HysteresisBand, hysteresis_bands, hysteresis_mask, parse_range
+from geardyn.io import to_json
 from geardyn.iso6336 import IsoAccuracy, dynamic_factor
 from geardyn.options import FREQUENCY_DEFAULTS
 from geardyn.system import GearBearingSystem
@@ -87,26 +88,37 @@ def static_deflection(system: GearBearingSystem) -> float:
 @dataclass(frozen=True)
 class JumpBand:
     """A hysteresis band with its edges located: each edge lies between the last grid value
-    outside the band and the first inside (`lower_bracket`, `upper_bracket`)."""
+    outside the band and the first inside (`lower_bracket`, `upper_bracket`; None outside the
+    grid: the band touches its end there and may go on beyond it, `open_edges`)."""
 
     start: float
     end: float
     count: int
     up: tuple[str, ...]
     down: tuple[str, ...]
-    lower_bracket: tuple[float, float]
-    upper_bracket: tuple[float, float]
+    lower_bracket: tuple[float | None, float | None]
+    upper_bracket: tuple[float | None, float | None]
     #: largest |RMS(up) − RMS(down)| of the DTE inside the band [m]: the height of the jump
     rms_gap: float
     #: whether the curve jumps there: rms_gap above JUMP_GAP of the larger RMS (else the two
     #: sweeps sit on different attractors of about the same amplitude)
     jump: bool
+    #: values inside where either sweep is not settled (its record's halves disagree)
+    unsettled: int = 0
+    #: the edges ("lower", "upper") whose bracket on the grid (before any refinement) holds a
+    #: value either sweep did not settle at: the edge may move with a longer transient
+    unsettled_edges: tuple[str, ...] = ()
 
     @property
     def located(self) -> bool:
         """Both edges bracketed inside the swept range (a band touching an end is open there)."""
-        edges = (*self.lower_bracket, *self.upper_bracket)
-        return all(v is not None and np.isfinite(v) for v in edges)
+        return not self.open_edges
+
+    @property
+    def open_edges(self) -> tuple[str, ...]:
+        """The edges ("lower", "upper") at an end of the grid."""
+        brackets = {"lower": self.lower_bracket, "upper": self.upper_bracket}
+        return tuple(k for k, e in brackets.items() if any(v is None or not np.isfinite(v) for v in e))
 
 
 #: A band is a jump of the curve when the RMS of the two sweeps differ by more than this share
@@ -121,13 +133,15 @@ def jump_bands(fr) -> list[JumpBand]:
     up, down = fr.dte_rms.sel(direction="up").values, fr.dte_rms.sel(direction="down").values
     gap = np.abs(up - down)
     share = gap / np.maximum(np.fmax(up, down), 1e-300)
+    unsettled = (fr.settled == 0).any("direction").values
     out = []
     for b in bands:
         i, j = int(np.searchsorted(x, b.start)), int(np.searchsorted(x, b.end))
-        lower = (float(x[i - 1]), float(x[i])) if i > 0 else (np.nan, float(x[i]))
-        upper = (float(x[j]), float(x[j + 1])) if j + 1 < len(x) else (float(x[j]), np.nan)
+        lower = (float(x[i - 1]) if i > 0 else None, float(x[i]))
+        upper = (float(x[j]), float(x[j + 1]) if j + 1 < len(x) else None)
         inside = slice(i, j + 1)
         jump = bool(np.nanmax(share[inside]) > JUMP_GAP) if np.isfinite(share[inside]).any() else False
+        edges = {"lower": unsettled[max(i - 1, 0) : i + 1], "upper": unsettled[j : j + 2]}
         out.append(
             JumpBand(
                 **asdict(b),
@@ -135,6 +149,8 @@ def jump_bands(fr) -> list[JumpBand]:
                 upper_bracket=upper,
                 rms_gap=float(np.nanmax(gap[inside])) if np.isfinite(gap[inside]).any() else np.nan,
                 jump=jump,
+                unsettled=int(unsettled[inside].sum()),
+                unsettled_edges=tuple(k for k, v in edges.items() if v.any()),
             )
         )
     return out
@@ -152,7 +168,7 @@ def refine_edges(
 
     def refine(bracket, inside_above: bool):
         a, b = bracket
-        if not (np.isfinite(a) and np.isfinite(b)):
+        if a is None or b is None:  # an open edge: nothing beyond the grid to sweep
             return bracket
         fine = _fine_mask(system, ds, x, a, b, points, sweep)
         values = np.concatenate([[a], np.linspace(a, b, points + 2)[1:-1], [b]])
@@ -246,8 +262,8 @@ def frequency_response(
         options.update(rtol=rtol, atol=atol, threads=threads)
         bands = refine_edges(system, ds, [b for b in jump_bands(fr) if b.jump], refine, **options)
         others = [b for b in jump_bands(fr) if not b.jump]
-        fr.attrs["jump_bands_json"] = json.dumps(
-            [_band_dict(b) for b in sorted(bands + others, key=lambda b: b.start)]
+        fr.attrs["jump_bands_json"] = to_json(
+            [band_dict(b) for b in sorted(bands + others, key=lambda b: b.start)], indent=None
         )
         fr.attrs["edges_refined"] = refine
     return fr
@@ -281,11 +297,11 @@ def curves(system: GearBearingSystem, ds, accuracy: IsoAccuracy | None = None):
             "kind": "frequency_response",
             "static_deflection_m": static_deflection(system),
             "static_force_N": system.static_load,
-            "iso_json": json.dumps(iso),
+            "iso_json": to_json(iso, indent=None),
         }
     )
     if set(map(str, fr.direction.values)) == {"up", "down"}:
-        fr.attrs["jump_bands_json"] = json.dumps([_band_dict(b) for b in jump_bands(fr)])
+        fr.attrs["jump_bands_json"] = to_json([band_dict(b) for b in jump_bands(fr)], indent=None)
     return fr
 
 
@@ -297,8 +313,9 @@ def _iso(system: GearBearingSystem, rpm, accuracy) -> dict:
     return dynamic_factor(system.pair, system.load_torque, system.equivalent_mass, rpm, accuracy)
 
 
-def _band_dict(b: JumpBand) -> dict:
-    return {**asdict(b), "located": b.located}
+def band_dict(b: JumpBand) -> dict:
+    """A band as the JSON and the NetCDF attributes record it."""
+    return {**asdict(b), "located": b.located, "open_edges": b.open_edges}
 
 
 def bands_of(fr) -> list[dict]:

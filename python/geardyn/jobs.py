@@ -598,7 +598,7 @@ def frequency_response(
     import json
 
     from geardyn import plots
-    from geardyn.frequency import CURVES, frequency_response, saved_bands
+    from geardyn.frequency import CURVES, band_dict, frequency_response, saved_bands
     from geardyn.options import FREQUENCY_DEFAULTS
 
     out = Path(out)
@@ -628,7 +628,7 @@ def frequency_response(
     cols += [fr[k].sel(direction=d).values for d in dirs for k in CURVES]
     write_csv(out / "frequency_response.csv", header, np.column_stack(cols))
     bands = saved_bands(fr)
-    plots.save(plots.plot_frequency_response({"": fr}, bands), out / "frequency_response.png")
+    plots.save(plots.plot_frequency_response({"": fr}), out / "frequency_response.png")
     curves = {d: {k: fr[k].sel(direction=d).values.tolist() for k in CURVES} for d in dirs}
     for d in dirs:
         curves[d]["motion"] = fr.motion.sel(direction=d).values.tolist()
@@ -638,7 +638,7 @@ def frequency_response(
         "rpm": fr.rpm.values.tolist(),
         "static_deflection_m": fr.attrs["static_deflection_m"],
         "static_force_N": fr.attrs["static_force_N"],
-        "jump_bands": [{**b.__dict__, "located": b.located} for b in bands],
+        "jump_bands": [band_dict(b) for b in bands],
         "jumps": sum(b.jump for b in bands),
         "curves": curves,
         "iso_kv": fr.iso_kv.values.tolist(),

@@ -384,20 +384,13 @@ def _section_variable(section: str, variable: str | None) -> str:
     return "section_delta_dot" if section == "contact_loss" else "section_delta"
 
 
-def shade_bands(ax, bands, x, label: str | None = "hysteresis (up ≠ down)") -> None:
+def shade_bands(ax, bands, x, label: str | None = "hysteresis (up ≠ down)", **style) -> None:
     """Shade bands (objects with .start/.end in the units of x) over ±half a grid step, so that
-    a single-value band is visible; labelled once."""
+    a single-value band is visible; labelled once. `style`: axvspan's, over the gold default."""
     half = 0.5 * float(np.median(np.diff(x))) if len(x) > 1 else 0.0
+    style = {"facecolor": "gold", "alpha": 0.3, "lw": 0, "zorder": 0} | style
     for k, b in enumerate(bands):
-        ax.axvspan(
-            b.start - half,
-            b.end + half,
-            color="gold",
-            alpha=0.3,
-            lw=0,
-            zorder=0,
-            label=label if k == 0 else None,
-        )
+        ax.axvspan(b.start - half, b.end + half, label=label if k == 0 else None, **style)
 
 
 def plot_bifurcation(datasets: dict, direction: str = "up", variable: str | None = None, bands=()):
@@ -450,29 +443,44 @@ def plot_bifurcation(datasets: dict, direction: str = "up", variable: str | None
 
 
 # -- frequency response ---------------------------------------------------------------------------
-def plot_frequency_response(responses: dict, bands=()):
+def plot_frequency_response(responses: dict):
     """RMS of the dynamic transmission error against Ω, up (solid) and down (dashed), with the
     dynamic mesh force factor max F / W beside ISO 6336-1's K_v below; `responses`: label →
-    frequency-response dataset (geardyn.frequency), overlaid; `bands` (of the first) shaded."""
+    frequency-response dataset (geardyn.frequency), overlaid, each with the hysteresis bands it
+    records shaded (hatched where a band reaches the end of the grid) and hollow markers on the
+    values a sweep did not settle at."""
     with plt.rc_context(STYLE):
         fig, (ax, ax2) = plt.subplots(
             2, 1, figsize=(6.8, 5.8), sharex=True, layout="constrained", gridspec_kw={"height_ratios": [3, 2]}
         )
     styles = {"up": "-", "down": "--"}
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    unsettled_label = "not settled (hollow markers)"
     for k, (label, fr) in enumerate(responses.items()):
         c = colors[k % len(colors)]
         x = fr.omega.values
         for d in map(str, fr.direction.values):
             name = f"{label}, {d}" if label else f"{d} sweep"
-            ax.plot(x, fr.dte_rms.sel(direction=d).values * MICRO, ls=styles[d], color=c, lw=1.1, label=name)
+            rms = fr.dte_rms.sel(direction=d).values * MICRO
+            ax.plot(x, rms, ls=styles[d], color=c, lw=1.1, label=name)
+            loose = fr.settled.sel(direction=d).values == 0
+            if loose.any():
+                ax.plot(
+                    x[loose],
+                    rms[loose],
+                    "o",
+                    ls="none",
+                    ms=3.5,
+                    mfc="none",
+                    mec=c,
+                    mew=0.8,
+                    label=unsettled_label,
+                )
+                unsettled_label = None
             ax2.plot(x, fr.dynamic_factor.sel(direction=d).values, ls=styles[d], color=c, lw=1.0)
         iso = "ISO 6336-1 K_v" + (f", {label}" if label else "")
         ax2.plot(x, fr.iso_kv.values, ls=":", color=c, lw=1.4, label=iso)
-    if len(bands):
-        x = next(iter(responses.values())).omega.values
-        shade_bands(ax, bands, x, label="hysteresis band (up ≠ down)")
-        shade_bands(ax2, bands, x, label=None)
+        _shade_jump_bands((ax, ax2), fr, label, color=c if len(responses) > 1 else "gold")
     ax.set_ylabel("RMS of the DTE δ − δ_s (µm)")
     models = sorted({str(fr.attrs.get("stiffness_model", "")) for fr in responses.values()} - {""})
     ax.set_title("Frequency response" + (f" (stiffness: {', '.join(models)})" if models else ""))
@@ -480,6 +488,25 @@ def plot_frequency_response(responses: dict, bands=()):
     ax2.set_xlabel("dimensionless mesh frequency Ω")
     legend_below_figure(fig, ncols=3)
     return fig
+
+
+def _shade_jump_bands(axes, fr, label: str, color: str) -> None:
+    """The hysteresis bands a frequency response records, on every panel; a band reaching an
+    end of the grid hatched (it may go on beyond it), labelled so."""
+    from geardyn.frequency import saved_bands
+
+    bands = saved_bands(fr)
+    of = f", {label}" if label else ""
+    kinds = {
+        f"hysteresis band (up ≠ down){of}": ([b for b in bands if b.located], {}),
+        f"hysteresis band open at the grid's end{of}": (
+            [b for b in bands if not b.located],
+            {"hatch": "//", "edgecolor": "0.25"},
+        ),
+    }
+    for name, (chosen, style) in kinds.items():
+        for k, a in enumerate(axes):
+            shade_bands(a, chosen, fr.omega.values, label=name if k == 0 else None, facecolor=color, **style)
 
 
 # -- periodic orbits and continuation -------------------------------------------------------------

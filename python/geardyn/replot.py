@@ -81,9 +81,7 @@ def _bifurcation_figures(ds) -> dict:
 
 
 def _frequency_figures(ds) -> dict:
-    from geardyn.frequency import saved_bands
-
-    return {"frequency_response.png": plots.plot_frequency_response({"": ds}, saved_bands(ds))}
+    return {"frequency_response.png": plots.plot_frequency_response({"": ds})}
 
 
 def _map_figures(ds) -> dict:
@@ -145,7 +143,7 @@ def compare(
     at its μ and variant (as `geardyn tvms` computes it), and from one up and down sweep per
     config over `omega` (with the signal statistics) both the frequency response and the
     bifurcation diagram. Writes the figures and each config's data (NetCDF)."""
-    from geardyn.frequency import curves, jump_bands
+    from geardyn.frequency import band_dict, curves, jump_bands
     from geardyn.io import write_netcdf
     from geardyn.jobs import system_of
     from geardyn.options import FREQUENCY_DEFAULTS
@@ -185,8 +183,7 @@ def compare(
                 responses[label].drop_vars("section_state"), out / f"frequency_response_{_slug(label)}.nc"
             )
         summary["jump_bands"] = {
-            label: [{**b.__dict__, "located": b.located} for b in jump_bands(fr)]
-            for label, fr in responses.items()
+            label: [band_dict(b) for b in jump_bands(fr)] for label, fr in responses.items()
         }
         if "frequency-response" in what:
             plots.save(plots.plot_frequency_response(responses), out / "compare_frequency_response.png")
