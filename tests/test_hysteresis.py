@@ -69,16 +69,20 @@ def test_both_directions_chaotic_is_no_band():
     assert hysteresis_bands(sweep_dataset(omega, up, down)) == []
 
 
-def test_aperiodic_motions_apart_in_their_separated_time_are_a_band():
-    """Both chaotic, but one sweep's teeth separated 27 % of the time and the other's 70 % (two
-    coexisting attractors, e.g. 1 against 2 impacts per period): a band; shares within
-    SEPARATION_GAP of each other are one attractor's records."""
+def test_aperiodic_motions_apart_in_time_separated_and_in_points_are_a_band():
+    """Both chaotic, one sweep's teeth separated 27 % of the time and the other's 70 %, their
+    section points in other regions (two coexisting attractors, e.g. 1 against 2 impacts per
+    period): a band. Either sign alone is one attractor's records: the shares within
+    SEPARATION_GAP of each other, or the points drawn from one distribution."""
     omega = np.linspace(0.90, 0.93, 4)
-    up, down = [chaotic(k) for k in range(4)], [chaotic(100 + k) for k in range(4)]
-    (band,) = hysteresis_bands(sweep_dataset(omega, up, down, separated=(0.27, 0.70)))
+    up = [chaotic(k, rows=100) for k in range(4)]
+    same = [chaotic(100 + k, rows=100) for k in range(4)]
+    apart = [(code, points + 2.0) for code, points in same]
+    (band,) = hysteresis_bands(sweep_dataset(omega, up, apart, separated=(0.27, 0.70)))
     assert (band.start, band.end, band.up, band.down) == (0.90, 0.93, ("chaotic",), ("chaotic",))
     near = (0.75, 0.75 + 0.9 * SEPARATION_GAP)
-    assert hysteresis_bands(sweep_dataset(omega, up, down, separated=near)) == []
+    assert hysteresis_bands(sweep_dataset(omega, up, apart, separated=near)) == []
+    assert hysteresis_bands(sweep_dataset(omega, up, same, separated=(0.27, 0.70))) == []
 
 
 def test_unresolved_values_are_no_band():

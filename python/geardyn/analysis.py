@@ -109,28 +109,50 @@ def same_section_set(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
     return bool(close.any(axis=1).all() and close.any(axis=0).all())
 
 
-#: Two aperiodic motions of one class are different attractors when the shares of time their
-#: teeth spend separated (`disengagement_ratio`) differ by more than this. Their points and RMS
-#: cannot tell them apart: records of one chaotic attractor differ in RMS by 40 % and in section
-#: region, but in that share by at most 0.09 (z21/z62 pair, 401 values over 0.2–1.6,
-#: up against down), where coexisting attractors differ by 0.13–0.6.
+#: Two aperiodic motions of one class are different attractors when two independent signs
+#: agree: their shares of time separated (`disengagement_ratio`) differ by more than
+#: SEPARATION_GAP, and their section points do not come from one distribution (a two-sample
+#: Kolmogorov–Smirnov test on each state coordinate, at the level SECTION_TEST_LEVEL over all of
+#: them). Either alone is too loose: records of one chaotic attractor swept up and swept down
+#: differ in RMS by 40 % and more, in separated time by up to 0.09 (0.14–0.2 on another pair),
+#: where coexisting attractors differ by 0.13–0.44 with points far apart (docs/frequency.md).
 SEPARATION_GAP = 0.1
+SECTION_TEST_LEVEL = 1e-3
+
+
+def different_distributions(a: np.ndarray, b: np.ndarray, level: float = SECTION_TEST_LEVEL) -> bool:
+    """Whether two sets of section points (rows, NaN rows ignored) come from different
+    distributions: the two-sample Kolmogorov–Smirnov statistic of some coordinate above its
+    critical value at `level` shared by the coordinates (Bonferroni)."""
+    a, b = a[np.isfinite(a).all(axis=1)], b[np.isfinite(b).all(axis=1)]
+    n, m = len(a), len(b)
+    if n == 0 or m == 0:
+        return False
+    critical = np.sqrt(-0.5 * np.log(level / (2 * a.shape[1])) * (n + m) / (n * m))
+    for p, q in zip(np.sort(a, axis=0).T, np.sort(b, axis=0).T, strict=True):
+        at = np.concatenate([p, q])
+        gap = np.searchsorted(p, at, side="right") / n - np.searchsorted(q, at, side="right") / m
+        if np.abs(gap).max() > critical:
+            return True
+    return False
 
 
 def hysteresis_mask(ds, tol: float | None = None) -> np.ndarray:
     """Per sweep value: True where the up and down sweeps differ in motion class or, both
     periodic with the same period, in their set of section points (within `tol`, default the
     sweep's classification tolerance), or, both aperiodic of one class, in their share of time
-    separated (by more than SEPARATION_GAP); values where either sweep is unresolved (or
-    failed) count as no difference."""
+    separated (by more than SEPARATION_GAP) and in the distribution of their section points
+    (`different_distributions`); values where either sweep is unresolved (or failed) count as
+    no difference."""
     tol = classification_tolerance(ds) if tol is None else tol
     up, down = ds.sel(direction="up"), ds.sel(direction="down")
     cu, cd = up.motion_code.values, down.motion_code.values
     known = (cu != 0) & (cd != 0)
     mask = known & (cu != cd)
-    separated = np.abs(up.disengagement_ratio.values - down.disengagement_ratio.values) > SEPARATION_GAP
-    mask |= known & (cu == cd) & (cu < 0) & separated
     su, sd = up.section_state.values, down.section_state.values
+    separated = np.abs(up.disengagement_ratio.values - down.disengagement_ratio.values) > SEPARATION_GAP
+    for i in np.flatnonzero(known & (cu == cd) & (cu < 0) & separated):
+        mask[i] = different_distributions(su[i], sd[i])
     for i in np.flatnonzero(known & (cu == cd) & (cu > 0)):
         mask[i] = not same_section_set(su[i], sd[i], tol)
     return mask

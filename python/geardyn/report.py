@@ -715,7 +715,7 @@ def rk4_text(rep: Report, exact, rk4) -> str:
 
 def hysteresis_finding(rep: Report, ds) -> str:
     """Coexisting attractors: the bands where the up and down sweeps differ (analysis)."""
-    from geardyn.analysis import SEPARATION_GAP, classification_tolerance
+    from geardyn.analysis import SECTION_TEST_LEVEL, SEPARATION_GAP, classification_tolerance
 
     bands = hysteresis_bands(ds)
     write_csv(
@@ -731,8 +731,9 @@ def hysteresis_finding(rep: Report, ds) -> str:
         "sweeps (DTVMS) settle on different attractors: a different motion class or, for periodic "
         "motion of one period, a different set of Poincaré points (compared order-free, within the "
         f"classification tolerance {classification_tolerance(ds):g} relative to the attractor). Two "
-        "aperiodic motions of one class, which their points cannot tell apart, are different when their "
-        f"shares of time separated differ by more than {SEPARATION_GAP:g}. "
+        "aperiodic motions of one class are different when their shares of time separated differ by "
+        f"more than {SEPARATION_GAP:g} and their Poincaré points fail a two-sample Kolmogorov–Smirnov "
+        f"test at the level {SECTION_TEST_LEVEL:g}. "
         "The dataset keeps both directions (`direction`). "
     )
     if bands:
