@@ -1,6 +1,7 @@
 """The documentation's examples run: every ```python block of README.md and docs/*.md, and the
-scripts in examples/ (each in a fresh namespace / process). And the repository cites nothing
-outside itself: no file it does not contain, no issue-tracker entry."""
+scripts in examples/ (each in a fresh namespace / process), printing what their `# prints:`
+comments say. And the repository cites nothing outside itself: no file it does not contain, no
+issue-tracker entry."""
 
 import re
 import subprocess
@@ -27,10 +28,62 @@ def blocks():
             yield pytest.param(code, id=f"{doc.name}-{i}")
 
 
+#: A comment `# prints: TEXT` in a python block states a line the block prints: the lines it
+#: prints are exactly those, in order (a page without such comments is not checked).
+PRINTS = re.compile(r"^[ \t]*# prints: (.*?)[ \t]*$", re.M)
+NUMBER = re.compile(r"[-+]?\d+(?:\.(\d+))?(?:[eE]([-+]?\d+))?")
+
+
+def matches_printed(shown: str, printed: str) -> bool:
+    """Whether a printed line is the one a page shows: the same text between the numbers, the
+    same integers, and each decimal number within one unit of the last digit the page shows
+    (the rounding stated for every page: a last digit may flip with the platform's floating
+    point, a stale value does not)."""
+    if NUMBER.sub("#", shown) != NUMBER.sub("#", printed):
+        return False
+    for m, value in zip(NUMBER.finditer(shown), NUMBER.finditer(printed), strict=True):
+        if m.group(1) is None and m.group(2) is None:  # an integer (a count, a class): exact
+            if m.group(0) != value.group(0):
+                return False
+            continue
+        unit = 10.0 ** (-len(m.group(1) or "") + int(m.group(2) or 0))
+        if abs(float(value.group(0)) - float(m.group(0))) > unit * (1 + 1e-9):
+            return False
+    return True
+
+
 @pytest.mark.parametrize("code", list(blocks()))
-def test_doc_block_runs(code, tmp_path, monkeypatch):
+def test_doc_block_runs(code, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     exec(compile(code, "<doc>", "exec"), {"__name__": "__doc_example__"})
+    shown = PRINTS.findall(code)
+    if shown:
+        printed = capsys.readouterr().out.splitlines()
+        stale = [(s, p) for s, p in zip(shown, printed, strict=False) if not matches_printed(s, p)]
+        assert len(printed) == len(shown) and not stale, (
+            "the page's `# prints:` lines are not what it prints:\n"
+            + "\n".join(f"  page: {s}\n  ran:  {p}" for s, p in stale)
+            + f"\n({len(shown)} lines shown, {len(printed)} printed)"
+        )
+
+
+@pytest.mark.parametrize(
+    ("shown", "printed", "same"),
+    [
+        ("peak RMS DTE 23.28 µm at Ω = 1.11", "peak RMS DTE 23.28 µm at Ω = 1.11", True),
+        ("peak RMS DTE 23.28 µm at Ω = 1.11", "peak RMS DTE 23.29 µm at Ω = 1.11", True),  # last digit
+        ("peak RMS DTE 27.78 µm at Ω = 1.11", "peak RMS DTE 23.28 µm at Ω = 1.11", False),  # stale
+        ("largest max F / W 14.39", "largest max F / W 14.71", False),
+        ("mean k_m 4.4109e+08 N/m", "mean k_m 4.4110e+08 N/m", True),
+        ("mean k_m 4.4109e+08 N/m", "mean k_m 4.4209e+08 N/m", False),
+        ("down ['aperiodic', 'P-2']", "down ['aperiodic']", False),  # other text
+        ("up ['P-1']", "up ['P-2']", False),  # integers exact
+        ("Ω = 1 at 19271 rpm", "Ω = 1 at 19271 rpm", True),
+        ("between Ω = 0.70 and 0.76", "between Ω = 0.68 and 0.76", False),
+    ],
+)
+def test_printed_lines_are_compared_to_the_last_shown_digit(shown, printed, same):
+    assert matches_printed(shown, printed) is same
 
 
 FAST_EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.py") if "slow" not in p.stem)

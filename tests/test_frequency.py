@@ -359,3 +359,12 @@ def test_compared_responses_shade_each_ones_bands(open_band, jump):
         "hysteresis band open at the grid's end, short" in texts
         and "hysteresis band (up ≠ down), full" in texts
     )
+
+
+def test_a_peak_on_a_value_not_settled_says_so():
+    from geardyn.cli import _peak_line
+
+    omega, rms = [0.5, 0.6, 0.7], np.array([1e-6, 3e-6, 2e-6])
+    line = _peak_line("up", omega, rms, np.ones(3), unsettled=[0.6])
+    assert line == "  up sweep: peak RMS DTE 3 µm at Ω = 0.6000 (not settled there); max F/W 1.000"
+    assert "not settled" not in _peak_line("up", omega, rms, np.ones(3), unsettled=[0.7])

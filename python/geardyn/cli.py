@@ -499,15 +499,15 @@ def _value_ranges(grid, values, shown: int = 8) -> str:
     return ", ".join(text[:shown] + (["… (all in the JSON: not_settled)"] if len(text) > shown else []))
 
 
-def _peak_line(direction: str, omega, rms, factor) -> str:
+def _peak_line(direction: str, omega, rms, factor, unsettled) -> str:
     """The peak of a sweep's RMS curve; a peak on the first or last value is the grid's end,
-    not a peak of the response."""
+    not a peak of the response, and one on a value not settled (in `unsettled`) says so."""
     import numpy as np
 
     k = int(np.nanargmax(rms))
-    at = f"Ω = {omega[k]:.4f}"
-    if k in (0, len(omega) - 1):
-        at += " (the end of the grid: the true peak may lie beyond it)"
+    notes = ["the end of the grid: the true peak may lie beyond it"] if k in (0, len(omega) - 1) else []
+    notes += ["not settled there"] if omega[k] in unsettled else []
+    at = f"Ω = {omega[k]:.4f}" + (f" ({'; '.join(notes)})" if notes else "")
     return (
         f"{direction:>4} sweep: peak RMS DTE {rms[k] * 1e6:.4g} µm at {at}; max F/W {np.nanmax(factor):.3f}"
     )
@@ -584,7 +584,7 @@ def frequency_response(
     for d, c in s["curves"].items():
         rms, factor = np.asarray(c["dte_rms"], dtype=float), np.asarray(c["dynamic_factor"], dtype=float)
         if np.isfinite(rms).any():
-            lines.append(_peak_line(d, s["omega"], rms, factor))
+            lines.append(_peak_line(d, s["omega"], rms, factor, s["not_settled"][d]))
         if s["not_settled"][d]:
             lines.append(
                 f"     {len(s['not_settled'][d])} of {len(grid)} values not settled (Ω = "
