@@ -37,6 +37,17 @@ app = typer.Typer(
     add_completion=False, no_args_is_help=True, help="geardyn: nonlinear dynamics of spur gear transmissions."
 )
 
+
+def command(name: str | None = None):
+    """Register a subcommand, its help the docstring's paragraphs each on one line: typer shows
+    a docstring's own line breaks inside paragraphs, where the terminal then wraps mid-sentence."""
+
+    def register(f):
+        text = inspect.getdoc(f) or ""
+        return app.command(name, help="\n\n".join(" ".join(p.split()) for p in text.split("\n\n")))(f)
+
+    return register
+
 Preset = Annotated[str | None, typer.Option("--preset", help="built-in preset name (default chen2026)")]
 Config = Annotated[Path | None, typer.Option("--config", help="TOML config file")]
 Sets = Annotated[list[str] | None, typer.Option("--set", help="override a field: key=value (repeatable)")]
@@ -165,7 +176,7 @@ def _variant_text(variant: dict) -> str:
     return ", ".join(changed) or "default (docs/model.md §3)"
 
 
-@app.command()
+@command()
 def tvms(
     preset: Preset = None,
     config: Config = None,
@@ -220,7 +231,7 @@ MethodOpt = Annotated[
 ]
 
 
-@app.command()
+@command()
 def response(
     omega: Omega = 0.992,
     preset: Preset = None,
@@ -276,7 +287,7 @@ def response(
     )
 
 
-@app.command()
+@command()
 def disengagement(
     omega: Omega = 0.95,
     preset: Preset = None,
@@ -375,7 +386,7 @@ def _sweep_job(out: Path, as_json: bool, kept: str, label: str | None, job, *arg
             _interrupted(f"finished chains are kept in {kept}; run again with --resume to continue")
 
 
-@app.command()
+@command()
 def bifurcation(
     omega: Annotated[
         str, typer.Option("--omega", help="Ω values: start:stop:count or a list a,b,c")
@@ -519,7 +530,7 @@ def _peak_line(direction: str, omega, rms, factor, unsettled) -> str:
     )
 
 
-@app.command("frequency-response")
+@command("frequency-response")
 def frequency_response(
     omega: Annotated[
         str, typer.Option("--omega", help="Ω values: start:stop:count or a list a,b,c")
@@ -631,7 +642,7 @@ def _damage_fields(quantity: str, given: dict) -> dict:
     return fields
 
 
-@app.command()
+@command()
 def damage(
     crack_depth: Annotated[
         str | None,
@@ -746,7 +757,7 @@ def _damage_lines(s: dict, out: Path) -> list[str]:
     return lines
 
 
-@app.command()
+@command()
 def plot(
     result: Annotated[Path, typer.Argument(help="a saved result: NetCDF file or map store (.zarr)")],
     out: Out = Path("out/plot"),
@@ -770,7 +781,7 @@ def _config_of(spec: str, sets) -> dict:
     return _resolve(None, path, sets)
 
 
-@app.command()
+@command()
 def compare(
     configs: Annotated[
         list[str], typer.Argument(help="two (or more) TOML config files (or preset names) to overlay")
@@ -818,7 +829,7 @@ def compare(
     _report(s, as_json, lines)
 
 
-@app.command()
+@command()
 def paper(
     preset: Preset = None,
     config: Config = None,
@@ -879,7 +890,7 @@ def paper(
     )
 
 
-@app.command()
+@command()
 def calibrate(
     preset: Preset = None,
     config: Config = None,
@@ -964,7 +975,7 @@ def _calibration_lines(result: dict, seed: int, out: Path, written: bool) -> lis
     ]
 
 
-@app.command()
+@command()
 def orbit(
     omega: Omega = 0.95,
     period: Annotated[int, typer.Option(help="period n of the orbit (mesh periods)")] = 1,
@@ -995,7 +1006,7 @@ def orbit(
     )
 
 
-@app.command("continue")
+@command("continue")
 def continue_(
     start: Annotated[float, typer.Option("--from", help="Ω where the branch starts")] = 0.952,
     end: Annotated[float, typer.Option("--to", help="Ω where it ends")] = 0.99,
@@ -1075,13 +1086,3 @@ def _command(argv: list[str] | None) -> int:
 
 import geardyn.cli_map  # noqa: E402, F401  (registers `geardyn map`)
 
-
-def _reflow_help() -> None:
-    """Each command's help as one-line paragraphs: typer's help keeps a docstring's line breaks
-    inside its paragraphs, where the terminal's wrapping then breaks lines mid-sentence."""
-    for info in app.registered_commands:
-        doc = info.help or inspect.getdoc(info.callback) or ""
-        info.help = "\n\n".join(" ".join(p.split()) for p in doc.split("\n\n"))
-
-
-_reflow_help()

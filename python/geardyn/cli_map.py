@@ -26,7 +26,7 @@ from geardyn.cli import (
     _report,
     _resolve,
     _run,
-    app,
+    command,
 )
 from geardyn.options import CLASSIFICATION, NOT_SETTLED_HINT
 
@@ -180,7 +180,7 @@ def _not_settled_lines(s: dict) -> list[str]:
     return [f"{n} of {s['points']} points not settled; {NOT_SETTLED_HINT}"] if n else []
 
 
-@app.command("map")
+@command("map")
 def map_(
     axis: Annotated[
         list[str],
