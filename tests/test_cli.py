@@ -311,3 +311,31 @@ def test_option_help_is_shown_whole():
         for param in command.params:
             text = " ".join((getattr(param, "help", None) or "").replace("\\[", "[").split())
             assert text in shown, f"{name} {param.opts}: {text!r}"
+
+
+@pytest.mark.parametrize(
+    "args, written",
+    [
+        (["tvms"], ["tvms.nc"]),
+        (["response", "--omega", "0.9", "--transient", "5", "--periods", "5"], ["response.nc"]),
+        (
+            ["bifurcation", "--omega", "0.95,0.96", "--transient", "5", "--record", "8", "--lyapunov", "0"],
+            ["bifurcation_dtvms.nc"],
+        ),
+        (["disengagement", "--omega", "0.9", "--transient", "5", "--periods", "20"], []),
+    ],
+    ids=["tvms", "response", "bifurcation", "disengagement"],
+)
+def test_every_result_names_the_config_it_came_from(args, written, tmp_path):
+    """The --json summary and every dataset say which configuration made them ([meta] name and
+    source), and the dataset holds the whole resolved config, overrides applied."""
+    out = tmp_path / "out"
+    sets = ["--set", 'meta.name="my-pair"', "--set", "system.half_backlash=2e-5"]
+    r = runner.invoke(app, [*args, "--preset", "chen2026", *sets, "--out", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["config"]["name"] == "my-pair"
+    for name in written:
+        attrs = read_netcdf(out / name).attrs
+        assert attrs["config_name"] == "my-pair" and attrs["config_source"]
+        config = json.loads(attrs["config_json"])
+        assert config["meta"]["name"] == "my-pair" and config["system"]["half_backlash"] == 2e-5

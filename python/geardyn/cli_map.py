@@ -28,6 +28,7 @@ from geardyn.cli import (
     _run,
     command,
 )
+from geardyn.io import config_attrs
 from geardyn.options import CLASSIFICATION, NOT_SETTLED_HINT
 
 
@@ -133,6 +134,7 @@ def run_map(
             overwrite=overwrite,
             executor=client if client is not None else "local",
             threads=threads,
+            attrs=config_attrs(config),
             progress=progress,
         )
     finally:

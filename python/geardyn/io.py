@@ -35,6 +35,19 @@ def provenance(*models: Any, **extra: Any) -> dict[str, str]:
     return attrs
 
 
+def config_summary(config: dict) -> dict[str, str]:
+    """The configuration a result was computed from: its [meta] name and source."""
+    meta = config.get("meta") or {}
+    return {"name": str(meta.get("name") or "unnamed"), "source": str(meta.get("source") or "")}
+
+
+def config_attrs(config: dict) -> dict[str, str]:
+    """Dataset attrs saying which configuration made it (`config_summary`), with the whole
+    resolved config (strict JSON, overrides applied) to recompute it from."""
+    named = {f"config_{k}": v for k, v in config_summary(config).items()}
+    return {**named, "config_json": to_json(config, indent=None)}
+
+
 def json_default(obj):
     """JSON of what json cannot encode itself: the core's option objects (their dicts), numpy
     scalars and arrays."""

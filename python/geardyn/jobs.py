@@ -16,7 +16,7 @@ import numpy as np
 from geardyn.analysis import run_option
 from geardyn.config import stiffness_settings
 from geardyn.geometry import GearPair
-from geardyn.io import to_json, write_netcdf
+from geardyn.io import config_attrs, config_summary, to_json, write_netcdf
 from geardyn.options import CLASSIFICATION, DEFAULT_METHOD, NOT_SETTLED_HINT, response_periods
 from geardyn.outdir import copy_file, result_files, write_csv, write_text
 from geardyn.stiffness import fourier_fit, mesh_stiffness
@@ -109,7 +109,7 @@ def tvms(
         free(ds.theta.values),
         {"units": "N/m", "long_name": f"Fourier fit, order {order}, w fitted"},
     )
-    write_netcdf(ds, out / "tvms.nc")
+    write_netcdf(ds.assign_attrs(config_attrs(config)), out / "tvms.nc")
     theta = ds.theta.values
     write_csv(
         out / "tvms.csv",
@@ -148,6 +148,7 @@ def tvms(
         plots.save(fig, out / name)
 
     return {
+        "config": config_summary(config),
         "stiffness": source,
         "contact_ratio": pair.contact_ratio,
         "pitch_phase": pair.pitch_phase,
@@ -293,11 +294,11 @@ def response(
         "spectrum.png": plots.plot_spectrum(ds),
         "mesh_force.png": plots.plot_mesh_force(ds, cycles=min(periods, 10)),
     }
-    write_netcdf(ds, out / "response.nc")
+    write_netcdf(ds.assign_attrs(config_attrs(config)), out / "response.nc")
     write_response_tables(ds, out)
     for name, fig in figures.items():
         plots.save(fig, out / name)
-    return {**response_summary(ds), "files": result_files(out)}
+    return {"config": config_summary(config), **response_summary(ds), "files": result_files(out)}
 
 
 #: Spectra exported with a response: variable → its column in spectrum.csv.
@@ -351,6 +352,7 @@ def disengagement(
     )
     a = ds.attrs
     summary = {
+        "config": config_summary(config),
         "omega": a["omega"],
         "rpm": a["rpm"],
         "stiffness_model": a["stiffness_model"],
@@ -434,6 +436,7 @@ def bifurcation(
             overwrite=overwrite,
             speculative=speculative,
             progress=(lambda d, t, m=model: progress(m, d, t)) if progress else None,
+            attrs=config_attrs(config),
         )
         copy_file(checkpoint / PARTIAL_DATASET, out / f"bifurcation_{model}.nc")  # ds, as written there
         results[model] = ds
@@ -470,6 +473,7 @@ def bifurcation(
                     out / f"bifurcation_{m}_{d}.png",
                 )
     return {
+        "config": config_summary(config),
         "omega": np.asarray(omega).tolist(),
         "models": summary,
         "files": result_files(out),
@@ -538,12 +542,17 @@ def orbit(config: dict, out: Path, omega: float, period: int = 1, stiffness: str
     ds = simulate(
         system, omega=omega, transient=0, periods=period, samples_per_period=256, initial_state=orb.state
     )
-    write_netcdf(ds, out / "orbit.nc")
+    write_netcdf(ds.assign_attrs(config_attrs(config)), out / "orbit.nc")
     plots.save(
         plots.plot_multipliers({f"P-{period}, Ω = {omega:g}": orb.multipliers}), out / "multipliers.png"
     )
     plots.save(plots.plot_phase_portrait(ds), out / "orbit_phase_portrait.png")
-    return {**orb.summary(), "warnings": warnings, "files": result_files(out)}
+    return {
+        "config": config_summary(config),
+        **orb.summary(),
+        "warnings": warnings,
+        "files": result_files(out),
+    }
 
 
 def continuation(
@@ -583,9 +592,11 @@ def continuation(
         lyapunov_periods=200,
         threads=threads,
     )
-    write_netcdf(bf, out / "bifurcation.nc")
+    write_netcdf(bf.assign_attrs(config_attrs(config)), out / "bifurcation.nc")
     for k, br in enumerate(branches):
-        write_netcdf(br.to_dataset(system), out / f"branch_{k}_P{br.period}.nc")
+        write_netcdf(
+            br.to_dataset(system).assign_attrs(config_attrs(config)), out / f"branch_{k}_P{br.period}.nc"
+        )
     plots.save(plots.plot_branches(branches, bf), out / "branches.png")
     points = [
         {
@@ -606,6 +617,7 @@ def continuation(
     if mults:
         plots.save(plots.plot_multipliers(mults), out / "multipliers_at_bifurcations.png")
     return {
+        "config": config_summary(config),
         "bifurcations": points,
         "branches": [{"period": b.period, "points": len(b.omega), "stopped": b.stopped} for b in branches],
         "files": result_files(out),
@@ -658,7 +670,9 @@ def frequency_response(
         refine=refine,
         **periods,
     )
-    write_netcdf(fr.drop_vars("section_state"), out / "frequency_response.nc")
+    write_netcdf(
+        fr.drop_vars("section_state").assign_attrs(config_attrs(config)), out / "frequency_response.nc"
+    )
     dirs = [str(d) for d in fr.direction.values]
     header = ["omega", "rpm", "iso_kv"] + [f"{k}_{d}" for d in dirs for k in CURVES]
     cols = [fr.omega.values, fr.rpm.values, fr.iso_kv.values]
@@ -670,6 +684,7 @@ def frequency_response(
     for d in dirs:
         curves[d]["motion"] = fr.motion.sel(direction=d).values.tolist()
     return {
+        "config": config_summary(config),
         "stiffness_model": system.stiffness,
         "omega": fr.omega.values.tolist(),
         "rpm": fr.rpm.values.tolist(),
@@ -811,12 +826,17 @@ def damage(
         "spectra.png": plots.plot_damage_spectra(study),
     }
     out = Path(out)
-    write_netcdf(study, out / "damage.nc")
+    write_netcdf(study.assign_attrs(config_attrs(config)), out / "damage.nc")
     header, columns = damage_table(study)
     write_csv(out / "indicators.csv", header, zip(*columns))
     for name, fig in figures.items():
         plots.save(fig, out / name)
-    return {**damage_summary(study), "files": result_files(out), "wall_time_s": time.perf_counter() - t0}
+    return {
+        "config": config_summary(config),
+        **damage_summary(study),
+        "files": result_files(out),
+        "wall_time_s": time.perf_counter() - t0,
+    }
 
 
 #: The per-case variables of a damage study beside its indicators, in its table and summary.

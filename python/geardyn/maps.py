@@ -478,8 +478,8 @@ def _attrs(plan: MapPlan) -> dict:
 
 
 class _MemorySink:
-    def __init__(self, plan: MapPlan):
-        self.ds = _template(plan, _attrs(plan), lazy=False)
+    def __init__(self, plan: MapPlan, attrs: dict):
+        self.ds = _template(plan, {**_attrs(plan), **attrs}, lazy=False)
 
     def done(self) -> set[int]:
         return set()
@@ -515,7 +515,7 @@ def _store_attrs(path: Path) -> dict:
 class _ZarrSink:
     """A Zarr (format 3) store: xarray-openable, one Zarr chunk per map chunk, client-written."""
 
-    def __init__(self, path: Path, plan: MapPlan, resume: bool, overwrite: bool):
+    def __init__(self, path: Path, plan: MapPlan, resume: bool, overwrite: bool, attrs: dict):
         try:
             import zarr
         except ImportError:
@@ -541,7 +541,7 @@ class _ZarrSink:
         if not path.exists():
             with warnings.catch_warnings():  # consolidated metadata is a zarr-python extension to v3
                 warnings.filterwarnings("ignore", message="Consolidated metadata", category=UserWarning)
-                _template(plan, _attrs(plan), lazy=True).to_zarr(
+                _template(plan, {**_attrs(plan), **attrs}, lazy=True).to_zarr(
                     path, mode="w-", compute=False, zarr_format=3, consolidated=True
                 )
         group = zarr.open_group(path, mode="r+")
@@ -786,6 +786,7 @@ def parameter_map(
     threads: int | None = None,
     retries: int = 3,
     progress: Callable[[int, int], None] | None = None,
+    attrs: Mapping[str, str] | None = None,
 ):
     """Motion class, period, disengagement and back-side ratios, impact rate, Lyapunov exponent
     and max/min δ at every point of a parameter grid, e.g. axes={"omega": Ω values, "mu": μ values}.
@@ -807,7 +808,9 @@ def parameter_map(
     on disk is intact (checksum; a lost or damaged chunk is recomputed). An existing store is
     used only by `resume=True` with the same inputs, or replaced with `overwrite=True`. While a
     call writes a store, another refuses it (a lock file beside the store).
-    `progress(done_chunks, total_chunks)` is called after every chunk.
+    `progress(done_chunks, total_chunks)` is called after every chunk. `attrs` are recorded in the
+    map's attributes beside its provenance (e.g. its configuration: geardyn.io.config_attrs);
+    they are not inputs.
 
     Returns an xarray.Dataset (dims = the axes; lazily opened from the store when one is given).
     attrs: provenance, `inputs_fingerprint`, and this call's statistics (`chunks_computed`,
@@ -836,7 +839,12 @@ def parameter_map(
         try:
             if store is not None:
                 held.enter_context(lock_store(store))
-            sink = _MemorySink(plan) if store is None else _ZarrSink(Path(store), plan, resume, overwrite)
+            extra = dict(attrs or {})
+            sink = (
+                _MemorySink(plan, extra)
+                if store is None
+                else _ZarrSink(Path(store), plan, resume, overwrite, extra)
+            )
             done = sink.done()
         except BaseException:
             runner.close(wait=False)

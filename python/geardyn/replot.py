@@ -148,7 +148,7 @@ def compare(
     config over `omega` (with the signal statistics) both the frequency response and the
     bifurcation diagram. Writes the figures and each config's data (NetCDF)."""
     from geardyn.frequency import band_dict, curves, jump_bands
-    from geardyn.io import write_netcdf
+    from geardyn.io import config_attrs, write_netcdf
     from geardyn.jobs import system_of
     from geardyn.options import FREQUENCY_DEFAULTS
     from geardyn.stiffness import mesh_stiffness
@@ -167,7 +167,7 @@ def compare(
             label: mesh_stiffness(s.pair, s.mu, s.tvms_variant).to_dataset() for label, s in systems.items()
         }
         for label, ds in tv.items():
-            write_netcdf(ds, out / f"tvms_{_slug(label)}.nc")
+            write_netcdf(ds.assign_attrs(config_attrs(configs[label])), out / f"tvms_{_slug(label)}.nc")
         plots.save(plots.plot_tvms_datasets(tv), out / "compare_tvms.png")
         summary["mean_stiffness"] = {label: ds.attrs["mean_stiffness_N_per_m"] for label, ds in tv.items()}
     if {"frequency-response", "bifurcation"} & set(what):
@@ -180,12 +180,12 @@ def compare(
                 signal=True,
                 threads=threads,
                 progress=(lambda d, t, k=k: progress(k * t + d, len(systems) * t)) if progress else None,
+                attrs=config_attrs(configs[label]),
                 **{key: FREQUENCY_DEFAULTS[key] for key in ("transient", "record", "lyapunov_periods")},
             )
             responses[label] = curves(s, sweeps[label])
-            write_netcdf(
-                responses[label].drop_vars("section_state"), out / f"frequency_response_{_slug(label)}.nc"
-            )
+            fr = responses[label].drop_vars("section_state").assign_attrs(config_attrs(configs[label]))
+            write_netcdf(fr, out / f"frequency_response_{_slug(label)}.nc")
         summary["jump_bands"] = {
             label: [band_dict(b) for b in jump_bands(fr)] for label, fr in responses.items()
         }

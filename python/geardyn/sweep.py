@@ -118,6 +118,7 @@ def bifurcation(
     resume: bool = False,
     overwrite: bool = False,
     signal: bool = False,
+    attrs: dict[str, str] | None = None,
 ):
     """Bifurcation diagram over `omega` (array) or `parameter=(name, values)` at one Ω.
 
@@ -139,7 +140,8 @@ def bifurcation(
     of δ and the mesh force over the record (exact moments of the dense output, no samples
     stored): the variables `delta_mean`, `delta_mean_square_dev` (about `delta_centre` =
     b + W/k̄), `delta_min`, `delta_max` and `mesh_force_max` (see geardyn.frequency for what they
-    become).
+    become). `attrs` are recorded in the dataset (and its checkpoint's) beside its provenance,
+    e.g. the configuration it was made from (geardyn.io.config_attrs); they are not inputs.
     """
     if not isinstance(system, GearBearingSystem):
         raise TypeError(f"system must be a GearBearingSystem, got {type(system).__name__}")
@@ -205,7 +207,7 @@ def bifurcation(
     t0 = time.perf_counter()
 
     def partial():
-        return _dataset(done, systems, omegas, pname, pvalues, n, options)
+        return _dataset(done, systems, omegas, pname, pvalues, n, options).assign_attrs(attrs or {})
 
     work = _Work(models, omegas, y0, directions, n, n_chains, done, checkpoint, key, progress, total, partial)
     preload(DATASET_MODULES)  # imported while the core computes, not after it
@@ -243,7 +245,7 @@ def bifurcation(
             with contextlib.suppress(Exception):
                 _save_checkpoint(Path(checkpoint), key, done, partial)
         raise
-    ds = _dataset(done, systems, omegas, pname, pvalues, n, options)
+    ds = partial()
     ds.attrs["wall_time_s"] = time.perf_counter() - t0
     ds.attrs["threads"] = threads
     if checkpoint is not None:
