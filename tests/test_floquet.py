@@ -1,11 +1,20 @@
 """Periodic orbits, Floquet multipliers, saltation, continuation, Lyapunov exponents."""
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
+from typer.testing import CliRunner
 
 import geardyn as gd
+from geardyn import config
 from geardyn import floquet as fq
+from geardyn.cli import app
+from geardyn.io import read_netcdf
 from geardyn.sweep import bifurcation
+
+runner = CliRunner()
 
 
 @pytest.fixture(scope="module")
@@ -182,3 +191,152 @@ def test_bad_orbit_input(paper):
         fq.periodic_orbit(paper, -1.0)
     with pytest.raises(TypeError, match="GearBearingSystem"):
         fq.lyapunov("paper", 0.95)
+
+
+# -- grazing, orbit and branch files ------------------------------------------------------------
+REDUCER = Path(__file__).parent / "data" / "reducer_z21_z62.toml"
+
+
+def _strict_json(text: str):
+    def refuse(constant):
+        raise ValueError(f"not strict JSON: {constant}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+@pytest.fixture(scope="module")
+def reducer():
+    return gd.GearBearingSystem.from_config(config.resolve(None, REDUCER, None))
+
+
+@pytest.fixture(scope="module")
+def reducer_guess(reducer):
+    return bifurcation(reducer, np.linspace(0.55, 0.6, 11), transient=500, record=16, lyapunov_periods=0)
+
+
+def _contact_losses(system, omega, guess):
+    return fq.periodic_orbit(system, omega, 1, guess).impacts["contact_loss"]
+
+
+def test_grazing_is_refined_whatever_the_step(reducer, reducer_guess):
+    """The grazing of the P-1 orbit is bisected onto the first contact loss: the same Ω to the
+    stated tolerance for every arclength step, with no loss just before it and a loss just after
+    it in independent shooting (a coarse step used to report the first point past it)."""
+    guess = fq.orbit_guess(reducer_guess, 0.6)
+    found = []
+    for step in (5e-4, 2e-3, 5e-3, 1e-2):
+        branch = fq.continue_orbit(reducer, (0.6, 0.64), 1, guess, step=step)[0]
+        (pt,) = [p for p in branch.points if p.kind == "grazing"]
+        assert 0 < pt.tolerance <= 0.5e-8 and "grazing at Ω = " + pt.omega_text in branch.stopped
+        found.append(pt)
+    for a in found:
+        for b in found:
+            assert abs(a.omega - b.omega) <= a.tolerance + b.tolerance
+    pt = found[0]
+    margin = 10 * pt.tolerance
+    assert _contact_losses(reducer, pt.omega - margin, pt.state) == 0
+    assert _contact_losses(reducer, pt.omega + margin, pt.state) == 1
+    # the digits printed are those the bracket guarantees: the last to ±1
+    assert pt.omega_text == f"{pt.omega:.8f}" and fq.omega_decimals(0.5e-7) == 7
+
+
+def test_grazing_is_the_first_touch_of_the_flank(reducer, reducer_guess):
+    """Event-free: δ sampled densely along the orbit just before the grazing stays above b, and
+    just after it dips below b. (A shallow dip between the event scan's samples used to be missed,
+    putting the grazing ~6e-6 late in Ω.)"""
+    guess = fq.orbit_guess(reducer_guess, 0.6)
+    (pt,) = fq.continue_orbit(reducer, (0.6, 0.64), 1, guess, step=1e-2)[0].points
+    b = reducer.half_backlash
+    for omega, above in ((pt.omega - 1e-6, True), (pt.omega + 1e-6, False)):
+        orbit = fq.periodic_orbit(reducer, omega, 1, pt.state)
+        ds = gd.simulate(
+            reducer, omega=omega, transient=0, periods=1, samples_per_period=20000, initial_state=orbit.state
+        )
+        assert (float(ds.delta.min()) > b) == above, (omega, float(ds.delta.min()) - b)
+
+
+@pytest.fixture(scope="module")
+def orbit_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("orbit")
+    r = runner.invoke(app, ["orbit", "--config", str(REDUCER), "--omega", "0.6", "--out", str(out), "--json"])
+    assert r.exit_code == 0, r.output
+    return out, _strict_json(r.stdout)
+
+
+def test_orbit_file_says_what_the_console_says(orbit_run):
+    out, s = orbit_run
+    ds = read_netcdf(out / "orbit.nc")
+    assert ds.attrs["motion"] == "P-1" and ds.attrs["settled"] == "settled"
+    assert "line_fraction" not in ds.attrs and "shooting" in ds.attrs["settled_note"]
+    assert ds.attrs["stability"] == ("stable" if s["stable"] else "unstable")
+    assert ds.attrs["residual"] == s["residual"] < 1e-10
+    for part in ("real", "imag", "abs"):
+        assert ds[f"multiplier_{part}"].attrs["units"] == "1"
+        np.testing.assert_array_equal(ds[f"multiplier_{part}"].values, s[f"multipliers_{part}"])
+    assert _strict_json(ds.attrs["impacts_json"]) == s["impacts"]
+    assert ds.attrs["contact_loss_count"] == s["impacts"]["contact_loss"]  # the record is the orbit
+    saved = _strict_json((out / "orbit.json").read_text())
+    assert saved == {k: v for k, v in s.items() if k != "files"} and "orbit.json" in s["files"]
+
+
+def test_orbit_spectrum_is_drawn_as_lines(orbit_run):
+    """A periodic orbit's record is exactly its period: its spectrum is harmonics, drawn as
+    stems at whole mesh orders (not a curve through them)."""
+    from matplotlib.collections import LineCollection
+
+    from geardyn import plots
+
+    ds = read_netcdf(orbit_run[0] / "orbit.nc")
+    ax = plots.plot_spectrum(ds).axes[0]
+    (stems,) = [c for c in ax.collections if isinstance(c, LineCollection)]
+    x = np.array([seg[0][0] for seg in stems.get_segments()])
+    assert x.size >= 2 and np.allclose(x, np.round(x))
+    orders, amp = plots.line_spectrum(ds)
+    i = int(np.argmax(amp))
+    assert orders[i] in x
+
+
+@pytest.fixture(scope="module")
+def continue_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("continue")
+    args = ["continue", "--config", str(REDUCER), "--from", "0.6", "--to", "0.64", "--step", "0.01"]
+    r = runner.invoke(app, [*args, "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    return out, r.stdout
+
+
+def test_continue_prints_the_refined_grazing(continue_run):
+    out, text = continue_run
+    ds = read_netcdf(out / "branch_0_P1.nc")
+    (pt,) = _strict_json(ds.attrs["bifurcations_json"])
+    assert "bifurcations" not in ds.attrs
+    assert pt["kind"] == "grazing" and 0 < pt["omega_tolerance"] <= 0.5e-8
+    assert f"grazing          Ω = {pt['omega']:.8f}  (P-1 branch 0)" in text.splitlines()
+    for name in ("multiplier_real", "multiplier_imag", "state", "omega"):
+        assert ds[name].attrs["units"] == "1", name
+    assert ds.section_delta.attrs["units"] == ds.max_delta.attrs["units"] == "m"
+
+
+def test_branch_figure_plots_like_with_like(continue_run, reducer):
+    """The branch is drawn as its stroboscopic δ, the quantity of the brute-force points; every
+    artist of the λ₁ panel has a legend entry."""
+    from geardyn import plots
+
+    out, _ = continue_run
+    bf = read_netcdf(out / "bifurcation.nc")
+    ds = read_netcdf(out / "branch_0_P1.nc")
+    branch = fq.Branch(
+        1,
+        omega=list(ds.omega.values),
+        multipliers=list(ds.multiplier_real.values + 1j * ds.multiplier_imag.values),
+        stable=list(ds.stable.values),
+        section_delta=list(ds.section_delta.values / reducer.scale_length),
+    )
+    fig = plots.plot_branches([branch], bf)
+    ax, ax2 = fig.axes[:2]
+    assert "stroboscopic" in ax.get_ylabel()
+    (line,) = [ln for ln in ax.get_lines() if ln.get_label() == "P-1 orbit, stable"]
+    np.testing.assert_allclose(line.get_ydata(), ds.section_delta.values[:, 0] * 1e6)
+    labels = [t.get_text() for t in ax2.get_legend().get_texts()]
+    drawn = [a.get_label() for a in ax2.get_lines() if not a.get_label().startswith("_")]
+    assert sorted(labels) == sorted(drawn) and len(drawn) == 2

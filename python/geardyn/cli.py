@@ -970,7 +970,7 @@ def continue_(
         s,
         as_json,
         [
-            f"{p['kind']:<16} Ω = {p['omega']:.8f}  (P-{p['period']} branch {p['branch']})"
+            f"{p['kind']:<16} Ω = {p['omega_text']}  (P-{p['period']} branch {p['branch']})"
             for p in s["bifurcations"]
         ]
         + [

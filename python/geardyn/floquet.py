@@ -26,6 +26,10 @@ from geardyn.system import STATE_NAMES, GearBearingSystem
 
 #: The solver of shooting and continuation: the monodromy matrix and residuals to ~1e-10.
 TIGHT = Solver(rtol=1e-11, atol=1e-13)
+#: How far round-off moves a located fold in Ω, whatever the bisection's bracket: the branch
+#: turns there and the test function is flat (half the spread 0.97444370 … 0.97444464 of the
+#: paper preset's fold across builds of the core, docs/floquet.md).
+FOLD_ROUND_OFF = 5e-7
 
 
 def _check_system(system):
@@ -114,6 +118,62 @@ class PeriodicOrbit:
             "min_loss_speed": self.min_loss_speed,
             "state": self.state.tolist(),
         }
+
+
+def multiplier_variables(mu: np.ndarray, dims: tuple) -> dict:
+    """Dataset variables of complex multipliers `mu` over `dims`: real and imaginary parts and
+    modulus (units "1": multipliers are ratios)."""
+    parts = {
+        "real": ("real part", mu.real),
+        "imag": ("imaginary part", mu.imag),
+        "abs": ("modulus", np.abs(mu)),
+    }
+    return {
+        f"multiplier_{k}": (dims, v, {"units": "1", "long_name": f"Floquet multiplier, {what}"})
+        for k, (what, v) in parts.items()
+    }
+
+
+def orbit_dataset(system: GearBearingSystem, orbit: PeriodicOrbit, samples_per_period: int = 256):
+    """One period of the orbit (n·R mesh periods from its state, with shooting's solver) as
+    `simulate` records it, saying what the orbit is: its class is P-n by construction (the
+    record-based classification of one period cannot tell), its multipliers (`multiplier_real`,
+    `multiplier_imag`, `multiplier_abs`, largest first), stability, residual and the events per
+    orbit period in attrs (`impacts_json`); `orbit_json` is the whole summary."""
+    from geardyn.io import to_json
+    from geardyn.options import SETTLED_NAMES, motion_name, section_unit
+    from geardyn.simulate import simulate
+
+    r = orbit.revolution_period
+    ds = simulate(
+        system,
+        omega=orbit.omega,
+        transient=0,
+        periods=orbit.mesh_periods,
+        samples_per_period=samples_per_period,
+        initial_state=orbit.state,
+        rtol=TIGHT.rtol,
+        atol=TIGHT.atol,
+        lyapunov_periods=0,
+    )
+    ds = ds.assign(multiplier_variables(orbit.multipliers, ("multiplier",)))
+    for stale in ("line_fraction", "lyapunov"):
+        ds.attrs.pop(stale, None)
+    ds.attrs.update(
+        motion=motion_name(orbit.period, section_unit(r, r)),
+        motion_code=orbit.period,
+        settled=SETTLED_NAMES[1],
+        settled_note=f"periodic orbit by shooting: |Pⁿ(x) − x| = {orbit.residual:.1e} of the state",
+        orbit_period=orbit.period,
+        orbit_mesh_periods=orbit.mesh_periods,
+        stability="stable" if orbit.stable else "unstable",
+        residual=orbit.residual,
+        newton_iterations=orbit.iterations,
+        largest_lyapunov_per_period=orbit.largest_lyapunov,
+        impacts_json=to_json(orbit.impacts, indent=None),
+        orbit_json=to_json(orbit.summary(), indent=None),
+    )
+    return ds
 
 
 def _sorted_multipliers(m: np.ndarray) -> np.ndarray:
@@ -216,6 +276,31 @@ class BifurcationPoint:
     state: np.ndarray
     multipliers: np.ndarray
     note: str = ""
+    tolerance: float = math.nan  # |Ω − Ω*| ≤ tolerance: half the width of the final bracket
+
+    def summary(self) -> dict:
+        mu = np.asarray(self.multipliers)
+        return {
+            "kind": self.kind,
+            "omega": float(self.omega),
+            "omega_tolerance": self.tolerance,
+            "note": self.note,
+            "multipliers_real": mu.real.tolist(),
+            "multipliers_imag": mu.imag.tolist(),
+        }
+
+    @property
+    def omega_text(self) -> str:
+        """Ω with the decimals the bracket guarantees (the last one to ±1 after rounding)."""
+        return f"{self.omega:.{omega_decimals(self.tolerance)}f}"
+
+
+def omega_decimals(tolerance: float) -> int:
+    """Decimals d of a value known to ±`tolerance`: rounding to d adds ≤ 10⁻ᵈ/2, so the printed
+    value is within one unit of its last digit when 10⁻ᵈ ≥ 2·tolerance (6 when not known)."""
+    if not (math.isfinite(tolerance) and tolerance > 0):
+        return 6
+    return max(0, math.floor(-math.log10(2 * tolerance)))
 
 
 @dataclass
@@ -225,28 +310,44 @@ class Branch:
     states: list = field(default_factory=list)
     multipliers: list = field(default_factory=list)
     stable: list = field(default_factory=list)
-    max_delta: list = field(default_factory=list)
+    max_delta: list = field(default_factory=list)  # max δ over the orbit (dimensionless)
+    section_delta: list = field(default_factory=list)  # δ at the orbit's n section points (dimensionless)
     points: list = field(default_factory=list)  # BifurcationPoint
     stopped: str = ""
+    revolution_period: int = 1  # R: mesh periods per period of the section
 
     def to_dataset(self, system: GearBearingSystem):
         import xarray as xr
 
-        from geardyn.io import provenance
+        from geardyn.io import provenance, to_json
 
-        mu = np.array(self.multipliers)
         ds = xr.Dataset(
             {
-                "state": (("point", "state_name"), np.array(self.states)),
-                "multiplier_real": (("point", "k"), mu.real),
-                "multiplier_imag": (("point", "k"), mu.imag),
+                "state": (
+                    ("point", "state_name"),
+                    np.array(self.states),
+                    {"units": "1", "long_name": "orbit state on the section, over b_c"},
+                ),
+                **multiplier_variables(np.array(self.multipliers), ("point", "k")),
                 "stable": (("point",), np.array(self.stable)),
-                "max_delta": (("point",), np.array(self.max_delta) * system.scale_length, {"units": "m"}),
+                "max_delta": (
+                    ("point",),
+                    np.array(self.max_delta) * system.scale_length,
+                    {"units": "m", "long_name": "largest δ over the orbit"},
+                ),
+                "section_delta": (
+                    ("point", "section"),
+                    np.array(self.section_delta).reshape(len(self.omega), self.period) * system.scale_length,
+                    {"units": "m", "long_name": "δ at the orbit's stroboscopic points"},
+                ),
             },
-            coords={"omega": ("point", np.array(self.omega)), "state_name": STATE_NAMES[system.form]},
+            coords={
+                "omega": ("point", np.array(self.omega), {"units": "1", "long_name": "Ω = ω_h/ω_n"}),
+                "state_name": STATE_NAMES[system.form],
+            },
         )
         ds.attrs.update(provenance(system, period=self.period))
-        ds.attrs["bifurcations"] = str([(p.kind, p.omega) for p in self.points])
+        ds.attrs["bifurcations_json"] = to_json([p.summary() for p in self.points], indent=None)
         ds.attrs["stopped"] = self.stopped
         return ds
 
@@ -275,7 +376,8 @@ def _crossed(kind: str, before: dict, after: dict) -> bool:
     return np.sign(after[kind]) != np.sign(before[kind]) and after[kind] != 0
 
 
-def _max_delta(system, omega, x, period):
+def _orbit_deltas(system, omega, x, period) -> tuple[float, np.ndarray]:
+    """The largest δ over the orbit from x and δ at its `period` section points (dimensionless)."""
     from geardyn.simulate import simulate
 
     ds = simulate(
@@ -286,8 +388,9 @@ def _max_delta(system, omega, x, period):
         samples_per_period=64,
         initial_state=x,
         record_events=False,
+        lyapunov_periods=0,
     )
-    return float(ds.delta.max()) / system.scale_length
+    return float(ds.delta.max()) / system.scale_length, ds.strobe_delta.values / system.scale_length
 
 
 def continue_orbit(
@@ -323,7 +426,7 @@ def continue_orbit(
     z = np.append(orbit.state, w0)
     tangent = np.zeros(n + 1)
     tangent[-1] = direction
-    branch = Branch(period)
+    branch = Branch(period, revolution_period=system.revolution_period)
     branches = [branch]
 
     def residual(zz):
@@ -335,17 +438,19 @@ def continue_orbit(
         gm, _, _ = residual(zz - np.append(np.zeros(n), h))
         return (gp - gm) / (2 * h)
 
-    def record(zz, m, raw):
+    def record(zz, m):
         mu = _sorted_multipliers(m)
         branch.omega.append(float(zz[-1]))
         branch.states.append(zz[:-1].copy())
         branch.multipliers.append(mu)
         branch.stable.append(bool(np.max(np.abs(mu)) < 1))
-        branch.max_delta.append(_max_delta(system, zz[-1], zz[:-1], period))
+        peak, section = _orbit_deltas(system, zz[-1], zz[:-1], period)
+        branch.max_delta.append(peak)
+        branch.section_delta.append(section)
         return mu
 
     g, m, raw = residual(z)
-    mu = record(z, m, raw)
+    mu = record(z, m)
     events = tuple(raw["event_counts"])
     prev_tests = _test_functions(mu)
     lo, hi = sorted((w0, w1))
@@ -389,18 +494,11 @@ def continue_orbit(
                 branch.stopped = f"the branch folded back out of the range at Ω = {z[-1]:.6f}"
                 break
         new_events = tuple(rawc["event_counts"])
-        loss_speed = rawc["min_loss_speed"]
-        if new_events != events or (loss_speed is not None and loss_speed < 1e-6):
-            branch.points.append(
-                BifurcationPoint(
-                    "grazing",
-                    float(zc[-1]),
-                    zc[:-1].copy(),
-                    _sorted_multipliers(mc),
-                    f"impact sequence {events} → {new_events}",
-                )
-            )
-            branch.stopped = f"grazing at Ω ≈ {zc[-1]:.6f} (impact sequence {events} → {new_events})"
+        if _grazed(events, new_events, rawc["min_loss_speed"]):
+            pt, before = _refine_grazing(system, period, z, zc, events, new_events, refine_tol, solver)
+            record(np.append(before.state, before.omega), before.monodromy)  # the branch ends there
+            branch.points.append(pt)
+            branch.stopped = f"grazing at Ω = {pt.omega_text} ({pt.note})"
             break
         mu = _sorted_multipliers(mc)
         tests = _test_functions(mu)
@@ -413,7 +511,7 @@ def continue_orbit(
                 if kind == "period_doubling" and switch_period_doubling:
                     branches += _switch_branch(system, pt, period, w1, step, max_points, refine_tol, solver)
         z, m, raw, prev_tests = zc, mc, rawc, tests
-        record(z, m, raw)
+        record(z, m)
         if (z[-1] - w1) * direction >= -1e-12:
             branch.stopped = f"reached the end of the range, Ω = {w1:g}"
             break
@@ -421,28 +519,82 @@ def continue_orbit(
     return branches
 
 
+def _grazed(events: tuple, counts: tuple, loss_speed: float | None) -> bool:
+    """Past a grazing: the impact sequence `counts` differs from the branch's `events`, or a
+    contact loss has |δ̇| → 0 (the orbit touches the flank tangentially)."""
+    return tuple(counts) != events or (loss_speed is not None and loss_speed < 1e-6)
+
+
+def _bisect(za, zb, tol, same_side_as_a):
+    """Bisection along the secant between two branch points for the change of
+    `same_side_as_a(Ω, guess)` → (True on za's side / False / None: undecided, an orbit): the
+    final bracket [s_lo, s_hi] (s = 0 at za, 1 at zb), narrowed until its width in Ω is ≤ tol
+    or a trial point is undecided, and the orbit last found on za's side (None if none)."""
+    lo, hi, last = 0.0, 1.0, None
+    while abs((hi - lo) * (zb[-1] - za[-1])) > tol:
+        mid = 0.5 * (lo + hi)
+        side, orb = same_side_as_a(*_on_secant(za, zb, mid))
+        if side is None:
+            break
+        if side:
+            lo, last = mid, orb
+        else:
+            hi = mid
+    return lo, hi, last
+
+
+def _on_secant(za, zb, s):
+    """(Ω, state) at s along the secant from za (s = 0) to zb (s = 1)."""
+    z = za + s * (zb - za)
+    return z[-1], z[:-1]
+
+
 def _refine(system, period, za, zb, kind, tol, solver, n) -> BifurcationPoint:
     """Bisection on the test function along the secant between two corrected branch points,
     each trial point corrected back onto the branch at fixed Ω."""
+    f_a = _test_functions(periodic_orbit(system, za[-1], period, za[:-1], solver=solver).multipliers)[kind]
 
-    def at(s):
-        w = za[-1] + s * (zb[-1] - za[-1])
-        guess = za[:-1] + s * (zb[:-1] - za[:-1])
+    def same_side(w, guess):
         orb = periodic_orbit(system, w, period, guess, solver=solver)
-        return orb, _test_functions(orb.multipliers)[kind]
+        return np.sign(_test_functions(orb.multipliers)[kind]) == np.sign(f_a), orb
 
-    lo, hi = 0.0, 1.0
-    f_lo = _test_functions(periodic_orbit(system, za[-1], period, za[:-1], solver=solver).multipliers)[kind]
-    orb = None
-    while abs((hi - lo) * (zb[-1] - za[-1])) > tol:
-        mid = 0.5 * (lo + hi)
-        orb, f_mid = at(mid)
-        if np.sign(f_mid) == np.sign(f_lo):
-            lo, f_lo = mid, f_mid
-        else:
-            hi = mid
-    orb, _ = at(0.5 * (lo + hi))
-    return BifurcationPoint(kind, orb.omega, orb.state, orb.multipliers)
+    lo, hi, _ = _bisect(za, zb, tol, same_side)
+    w, guess = _on_secant(za, zb, 0.5 * (lo + hi))
+    orb = periodic_orbit(system, w, period, guess, solver=solver)
+    half = 0.5 * abs((hi - lo) * (zb[-1] - za[-1]))
+    if kind == "fold":
+        half = max(half, FOLD_ROUND_OFF)
+    return BifurcationPoint(kind, orb.omega, orb.state, orb.multipliers, tolerance=half)
+
+
+def _refine_grazing(
+    system, period, za, zb, events, after, tol, solver
+) -> tuple[BifurcationPoint, PeriodicOrbit]:
+    """The grazing between za (impact sequence `events`) and zb (past it, sequence `after`) by
+    bisection on "not grazed yet", each trial orbit shot at fixed Ω: the grazing lies in the
+    final bracket, reported as its middle ± half its width (wider than `tol` when shooting
+    fails right next to it), and the last orbit before it (the point's state and multipliers)."""
+
+    def same_side(w, guess):
+        try:
+            orb = periodic_orbit(system, w, period, guess, solver=solver)
+        except RuntimeError:  # no orbit next to the grazing: keep the bracket reached
+            return None, None
+        return not _grazed(events, tuple(orb.impacts.values()), orb.min_loss_speed), orb
+
+    lo, hi, before = _bisect(za, zb, tol, same_side)
+    if before is None:
+        before = periodic_orbit(system, za[-1], period, za[:-1], solver=solver)
+    w_lo, w_hi = (_on_secant(za, zb, s)[0] for s in (lo, hi))
+    point = BifurcationPoint(
+        "grazing",
+        0.5 * (w_lo + w_hi),
+        before.state,
+        before.multipliers,
+        f"impact sequence {events} → {after}",
+        tolerance=0.5 * abs(w_hi - w_lo),
+    )
+    return point, before
 
 
 def _switch_branch(system, pt, period, w1, step, max_points, tol, solver) -> list[Branch]:

@@ -478,12 +478,12 @@ def _guess(system, omega, period, transient=500):
 
 
 def orbit(config: dict, out: Path, omega: float, period: int = 1, stiffness: str | None = None) -> dict:
-    """Periodic orbit by shooting: multipliers, stability, impact sequence; figures. An orbit
-    that repeats after fewer periods than asked is reported with its minimal period (and a
-    warning): its multipliers over `period` periods would be powers of the true ones."""
+    """Periodic orbit by shooting: multipliers, stability, impact sequence (orbit.nc, orbit.json,
+    the summary returned); figures. An orbit that repeats after fewer periods than asked is
+    reported with its minimal period (and a warning): its multipliers over `period` periods
+    would be powers of the true ones."""
     from geardyn import plots
-    from geardyn.floquet import minimal_period, periodic_orbit
-    from geardyn.simulate import simulate
+    from geardyn.floquet import minimal_period, orbit_dataset, periodic_orbit
 
     out = Path(out)
     system = system_of(config, stiffness)
@@ -498,15 +498,15 @@ def orbit(config: dict, out: Path, omega: float, period: int = 1, stiffness: str
         )
         orb = periodic_orbit(system, omega, minimal, orb.state)
         period = minimal
-    ds = simulate(
-        system, omega=omega, transient=0, periods=period, samples_per_period=256, initial_state=orb.state
-    )
+    ds = orbit_dataset(system, orb)
     write_netcdf(ds, out / "orbit.nc")
     plots.save(
         plots.plot_multipliers({f"P-{period}, Ω = {omega:g}": orb.multipliers}), out / "multipliers.png"
     )
     plots.save(plots.plot_phase_portrait(ds), out / "orbit_phase_portrait.png")
-    return {**orb.summary(), "warnings": warnings, "files": result_files(out)}
+    summary = {**orb.summary(), "warnings": warnings}
+    write_text(out / "orbit.json", to_json(summary) + "\n")
+    return {**summary, "files": result_files(out)}
 
 
 def continuation(
@@ -552,11 +552,10 @@ def continuation(
     plots.save(plots.plot_branches(branches, bf), out / "branches.png")
     points = [
         {
-            "kind": p.kind,
-            "omega": p.omega,
+            **p.summary(),
+            "omega_text": p.omega_text,
             "branch": k,
             "period": br.period,
-            "note": p.note,
             "multipliers_abs": np.abs(p.multipliers).tolist(),
         }
         for k, br in enumerate(branches)

@@ -6,6 +6,7 @@ writes it as PNG at 200 dpi. Nothing here computes physics.
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -318,14 +319,35 @@ def spectrum(ds, variable: str = "delta"):
     return orders, amp
 
 
+def line_spectrum(ds, variable: str = "delta"):
+    """The harmonics of a periodic orbit's record (exactly its period: `orbit_period` in attrs,
+    as orbit.nc has it): the DFT needs no window, each line is one harmonic's amplitude; orders
+    of the mesh frequency, the mean (order 0) left out."""
+    y = ds[variable].values
+    amp = 2 * np.abs(np.fft.rfft(y - y.mean())) / y.size
+    orders = np.arange(amp.size) / ds.attrs["orbit_mesh_periods"]
+    return orders[1:], amp[1:]
+
+
 def plot_spectrum(ds, variable: str = "delta", max_order: float = 3.0, ax=None, label=None, color=None):
+    """The amplitude spectrum of `variable`: discrete lines for a periodic orbit's record
+    (`line_spectrum`), else the windowed spectrum of the record (`spectrum`) as a curve."""
     own = ax is None
     if own:
         fig, ax = figure(6.4, 3.2)
-    f, a = spectrum(ds, variable)
+    lines = "orbit_mesh_periods" in ds.attrs
+    f, a = line_spectrum(ds, variable) if lines else spectrum(ds, variable)
     sel = f <= max_order
     scale, unit = (MICRO, "µm") if variable == "delta" else (1.0, ds[variable].attrs.get("units", ""))
-    ax.plot(f[sel], a[sel] * scale, lw=1.0, label=label, color=color)
+    if lines:
+        amp = a[sel] * scale
+        keep = amp > SPECTRUM_FLOOR * amp.max()  # round-off between the harmonics: not lines
+        ax.vlines(f[sel][keep], SPECTRUM_FLOOR * amp.max(), amp[keep], lw=1.2, color=color or "C0")
+        ax.plot(f[sel][keep], amp[keep], "o", ms=4, color=color or "C0", label=label)
+        ax.set_ylim(bottom=SPECTRUM_FLOOR * amp.max(), top=2 * amp.max())
+        ax.set_xlim(0, max_order + 0.1)
+    else:
+        ax.plot(f[sel], a[sel] * scale, lw=1.0, label=label, color=color)
     ax.set_xlabel("frequency (mesh orders)")
     ax.set_ylabel(f"amplitude of {SYMBOLS.get(variable, variable)} ({unit})")
     ax.set_yscale("log")
@@ -500,9 +522,10 @@ def plot_multipliers(multipliers: dict):
 
 
 def plot_branches(branches, bifurcation_ds=None, direction: str = "up"):
-    """Continuation branches (max δ over the orbit vs Ω; stable solid, unstable dashed;
-    bifurcation points marked) over the brute-force diagram, and below it the largest Lyapunov
-    exponent: from the sweep (aperiodic values) and ln|μ_max|/n along the branches."""
+    """Continuation branches (δ at each orbit's stroboscopic points vs Ω, as the brute-force
+    points beneath; stable solid, unstable dashed; bifurcation points marked) over the
+    brute-force diagram, and below it the largest Lyapunov exponent: from the sweep and
+    ln|μ_max|/n per mesh period along the stable parts of the branches."""
     with plt.rc_context(STYLE):
         fig, (ax, ax2) = plt.subplots(
             2,
@@ -526,7 +549,7 @@ def plot_branches(branches, bifurcation_ds=None, direction: str = "up"):
             label="brute force (stroboscopic δ)",
         )
         lam = sub.lyapunov.values
-        ax2.plot(x, lam, ".", ms=2.5, color="0.4", label="sweep (tangent flow)")
+        ax2.plot(x, lam, ".", ms=2.5, color="0.4", label="brute-force sweep (where computed)")
     markers = {
         "period_doubling": ("v", "tab:red"),
         "fold": ("s", "tab:green"),
@@ -538,26 +561,24 @@ def plot_branches(branches, bifurcation_ds=None, direction: str = "up"):
         om = np.asarray(br.omega)
         if om.size == 0:
             continue
-        md = np.asarray(br.max_delta)
+        # δ at the orbit's n section points: the quantity of the brute-force points beneath
+        sd = np.asarray(br.section_delta).reshape(om.size, -1) * br_scale(branches, bifurcation_ds)
         stable = np.asarray(br.stable)
         color = f"C{k % 10}"
-        for part, ls in ((stable, "-"), (~stable, "--")):
-            ax.plot(
-                om,
-                np.where(part, md, np.nan) * br_scale(branches, bifurcation_ds),
-                ls=ls,
-                color=color,
-                lw=1.3,
-                label=f"P-{br.period} branch" if ls == "-" else None,
-            )
-        lam = np.log(np.max(np.abs(np.asarray(br.multipliers)), axis=1)) / br.period
-        ax2.plot(om, np.where(stable, lam, np.nan), "-", color=color, lw=1.0)
+        for (part, ls), j in itertools.product(((stable, "-"), (~stable, "--")), range(sd.shape[1])):
+            what = "stable" if ls == "-" else "unstable"
+            label = f"P-{br.period} orbit, {what}" if j == 0 and part.any() else None
+            ax.plot(om, np.where(part, sd[:, j], np.nan), ls=ls, color=color, lw=1.3, label=label)
+        lam = np.log(np.max(np.abs(np.asarray(br.multipliers)), axis=1)) / (br.period * br.revolution_period)
+        ax2.plot(
+            om, np.where(stable, lam, np.nan), "-", color=color, lw=1.0, label=f"P-{br.period}: ln|μ₁|/n"
+        )
         for p in br.points:
             m, c = markers[p.kind]
             i = int(np.argmin(np.abs(om - p.omega)))
             ax.plot(
-                p.omega,
-                md[i] * br_scale(branches, bifurcation_ds),
+                np.full(sd.shape[1], p.omega),
+                sd[i],
                 m,
                 color=c,
                 ms=7,
@@ -566,12 +587,13 @@ def plot_branches(branches, bifurcation_ds=None, direction: str = "up"):
                 label=p.kind.replace("_", " ") if p.kind not in labelled else None,
             )
             labelled.add(p.kind)
-    ax.set_ylabel("δ (µm): orbit maximum / section points")
+    ax.set_ylabel("stroboscopic δ (µm)")
     ax.set_title("Continuation of periodic orbits over the brute-force diagram")
     ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False, fontsize=8, markerscale=1.2)
     ax2.axhline(0, color="0.5", lw=0.6)
     ax2.set_ylabel("λ₁ (1/mesh period)")
     ax2.set_xlabel("dimensionless mesh frequency Ω")
+    ax2.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False, fontsize=8, markerscale=2)
     return fig
 
 

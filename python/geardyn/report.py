@@ -797,7 +797,7 @@ def continuation_finding(rep: Report, config: dict, bif: dict, res: Resolution) 
             rows.append(
                 [
                     p.kind.replace("_", " "),
-                    f"{p.omega:.8f}",
+                    p.omega_text,
                     f"P-{br.period}",
                     f"({inside[0]:.4f}, {inside[1]:.4f})" if inside else "within a run",
                 ]
