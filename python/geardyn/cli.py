@@ -942,6 +942,7 @@ def orbit(
             "|μ| = " + ", ".join(f"{m:.5f}" for m in s["multipliers_abs"]),
             f"largest Lyapunov exponent ln|μ|/n = {s['largest_lyapunov_per_period']:.5f} per mesh period",
             f"events per orbit: {s['impacts']}",
+            f"wrote {len(s['files'])} files to {out}",
         ],
     )
 

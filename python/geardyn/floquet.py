@@ -9,7 +9,7 @@ periods (one when the teeth are alike), from the start of a mesh period n ≡ 0 
 of period n is periodic over n revolutions and its multipliers are those of the revolution map.
 * `continue_orbit`: pseudo-arclength continuation in Ω through folds, with detection and
   refinement of period doubling (multiplier through −1), fold (+1) and Neimark–Sacker (complex
-  pair through the unit circle), grazing detection, and branch switching at period doubling;
+  pair through the unit circle) and grazing, and branch switching at period doubling;
 * `lyapunov`: Benettin/QR Lyapunov spectrum (per mesh period).
 """
 
@@ -410,7 +410,8 @@ def continue_orbit(
 
     Detects period doubling, fold and Neimark–Sacker points by sign changes of their test
     functions and refines each by bisection along the branch to `refine_tol` in Ω; detects
-    grazing (a change of the impact sequence, or |δ̇| at contact loss → 0) and stops there. With
+    grazing (a change of the impact sequence, or |δ̇| at contact loss → 0), refines it the same
+    way and stops there (each point's `tolerance`: half its final bracket). With
     `switch_period_doubling`, continues the doubled branch from each period-doubling point.
     Returns the branches computed (the first is the one asked for).
     """
@@ -588,7 +589,7 @@ def _refine_grazing(
     w_lo, w_hi = (_on_secant(za, zb, s)[0] for s in (lo, hi))
     point = BifurcationPoint(
         "grazing",
-        0.5 * (w_lo + w_hi),
+        float(0.5 * (w_lo + w_hi)),
         before.state,
         before.multipliers,
         f"impact sequence {events} → {after}",

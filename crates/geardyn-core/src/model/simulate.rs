@@ -361,6 +361,9 @@ const GL5: [(f64, f64); 5] = [
 /// Time tolerance of a turning point of δ, relative to the step: the extreme value is off by
 /// O(tolerance²), far below the integration error.
 const TURN_TOL: f64 = 1e-6;
+/// Depth (relative to b) below which a dip out of a contact region at a turning point of δ is
+/// round-off, not an excursion: e.g. a start at rest on the surface, δ − b ≈ −1e-21.
+const DIP_TOL: f64 = 1e-12;
 
 /// Integrate the model from `y0` (local time 0 of period 0) according to `opts`.
 pub fn simulate<const N: usize, F: Form<N>>(
@@ -718,15 +721,16 @@ where
         let (up0, up1) = ((t0, d0 - b), (t1, d1 - b));
         let (lo0, lo1) = ((t0, d0 + b), (t1, d1 + b));
         let scan = |g: &dyn Fn(f64) -> f64, a: (f64, f64), z: (f64, f64), inside_positive: bool| {
-            // a turning point of δ is a sample too: a shallow excursion out and back around it
-            // (next to a grazing) can be shorter than the spacing of the samples
-            match turn {
-                Some(tm) if a.0 < tm && tm < z.0 => {
-                    let m = (tm, g(tm));
-                    first_crossing_from(g, a, m, inside_positive, SAMPLES, tol)
-                        .or_else(|| first_crossing_from(g, m, z, inside_positive, SAMPLES, tol))
-                }
-                _ => first_crossing_from(g, a, z, inside_positive, SAMPLES, tol),
+            // a turning point of δ outside the region is a sample too: a shallow excursion out
+            // and back around it (next to a grazing) can be shorter than the samples' spacing
+            let sgn = if inside_positive { 1.0 } else { -1.0 };
+            let dip = turn
+                .map(|tm| (tm, g(tm)))
+                .filter(|&(tm, v)| a.0 < tm && tm < z.0 && sgn * v < -DIP_TOL * b.max(1.0));
+            match dip {
+                Some(m) => first_crossing_from(g, a, m, inside_positive, SAMPLES, tol)
+                    .or_else(|| first_crossing_from(g, m, z, inside_positive, SAMPLES, tol)),
+                None => first_crossing_from(g, a, z, inside_positive, SAMPLES, tol),
             }
         };
         let found = match self.model.mode {
