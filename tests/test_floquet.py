@@ -317,22 +317,18 @@ def test_continue_prints_the_refined_grazing(continue_run):
     assert ds.section_delta.attrs["units"] == ds.max_delta.attrs["units"] == "m"
 
 
-def test_branch_figure_plots_like_with_like(continue_run, reducer):
-    """The branch is drawn as its stroboscopic δ, the quantity of the brute-force points; every
-    artist of the λ₁ panel has a legend entry."""
+def test_branch_figure_plots_like_with_like(continue_run, tmp_path):
+    """The branch is drawn as its stroboscopic δ (µm), the quantity of the brute-force points;
+    every artist of the λ₁ panel has a legend entry; `geardyn plot` re-draws a branch file."""
     from geardyn import plots
 
     out, _ = continue_run
-    bf = read_netcdf(out / "bifurcation.nc")
     ds = read_netcdf(out / "branch_0_P1.nc")
-    branch = fq.Branch(
-        1,
-        omega=list(ds.omega.values),
-        multipliers=list(ds.multiplier_real.values + 1j * ds.multiplier_imag.values),
-        stable=list(ds.stable.values),
-        section_delta=list(ds.section_delta.values / reducer.scale_length),
-    )
-    fig = plots.plot_branches([branch], bf)
+    branch = fq.Branch.from_dataset(ds)
+    assert [p.kind for p in branch.points] == ["grazing"] and branch.length_scale == ds.attrs[
+        "length_scale_m"
+    ]
+    fig = plots.plot_branches([branch], read_netcdf(out / "bifurcation.nc"))
     ax, ax2 = fig.axes[:2]
     assert "stroboscopic" in ax.get_ylabel()
     (line,) = [ln for ln in ax.get_lines() if ln.get_label() == "P-1 orbit, stable"]
@@ -340,3 +336,8 @@ def test_branch_figure_plots_like_with_like(continue_run, reducer):
     labels = [t.get_text() for t in ax2.get_legend().get_texts()]
     drawn = [a.get_label() for a in ax2.get_lines() if not a.get_label().startswith("_")]
     assert sorted(labels) == sorted(drawn) and len(drawn) == 2
+    r = runner.invoke(app, ["plot", str(out / "branch_0_P1.nc"), "--out", str(tmp_path), "--json"])
+    assert r.exit_code == 0, r.output
+    assert (
+        _strict_json(r.stdout)["figures"] == ["branches.png"] and (tmp_path / "branches.png").stat().st_size
+    )

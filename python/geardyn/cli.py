@@ -707,7 +707,8 @@ def plot(
     out: Out = Path("out/plot"),
     as_json: Json = False,
 ):
-    """Re-plot a saved result (response, bifurcation, frequency response, map, TVMS) by its kind."""
+    """Re-plot a saved result (response or orbit, bifurcation, frequency response, map, TVMS,
+    continuation branch) by its kind."""
     from geardyn import replot
 
     with _locked(out):

@@ -315,6 +315,7 @@ class Branch:
     points: list = field(default_factory=list)  # BifurcationPoint
     stopped: str = ""
     revolution_period: int = 1  # R: mesh periods per period of the section
+    length_scale: float = math.nan  # b_c (m): the unit of the dimensionless δ
 
     def to_dataset(self, system: GearBearingSystem):
         import xarray as xr
@@ -349,7 +350,41 @@ class Branch:
         ds.attrs.update(provenance(system, period=self.period))
         ds.attrs["bifurcations_json"] = to_json([p.summary() for p in self.points], indent=None)
         ds.attrs["stopped"] = self.stopped
+        ds.attrs["orbit_period"] = self.period
+        ds.attrs["revolution_period"] = self.revolution_period
+        ds.attrs["length_scale_m"] = system.scale_length
         return ds
+
+    @classmethod
+    def from_dataset(cls, ds) -> Branch:
+        """The branch a `to_dataset` file holds (without the points' states), e.g. to re-plot it."""
+        import json
+
+        scale = float(ds.attrs["length_scale_m"])
+        points = [
+            BifurcationPoint(
+                p["kind"],
+                p["omega"],
+                np.empty(0),
+                np.array(p["multipliers_real"]) + 1j * np.array(p["multipliers_imag"]),
+                p["note"],
+                math.nan if p["omega_tolerance"] is None else p["omega_tolerance"],
+            )
+            for p in json.loads(ds.attrs["bifurcations_json"])
+        ]
+        return cls(
+            int(ds.attrs["orbit_period"]),
+            omega=list(ds.omega.values),
+            states=list(ds.state.values),
+            multipliers=list(ds.multiplier_real.values + 1j * ds.multiplier_imag.values),
+            stable=list(ds.stable.values),
+            max_delta=list(ds.max_delta.values / scale),
+            section_delta=list(ds.section_delta.values / scale),
+            points=points,
+            stopped=str(ds.attrs["stopped"]),
+            revolution_period=int(ds.attrs["revolution_period"]),
+            length_scale=scale,
+        )
 
 
 def _test_functions(mu: np.ndarray) -> dict:
@@ -427,7 +462,7 @@ def continue_orbit(
     z = np.append(orbit.state, w0)
     tangent = np.zeros(n + 1)
     tangent[-1] = direction
-    branch = Branch(period, revolution_period=system.revolution_period)
+    branch = Branch(period, revolution_period=system.revolution_period, length_scale=system.scale_length)
     branches = [branch]
 
     def residual(zz):

@@ -535,11 +535,10 @@ def plot_branches(branches, bifurcation_ds=None, direction: str = "up"):
             layout="constrained",
             gridspec_kw={"height_ratios": [3, 1.3]},
         )
-    bm = 1e6
     if bifurcation_ds is not None:
         sub = bifurcation_ds.sel(direction=direction)
         x = sub.omega.values
-        y = sub.section_delta.values * bm
+        y = sub.section_delta.values * MICRO
         ax.scatter(
             np.broadcast_to(x[:, None], y.shape).ravel(),
             y.ravel(),
@@ -562,7 +561,7 @@ def plot_branches(branches, bifurcation_ds=None, direction: str = "up"):
         if om.size == 0:
             continue
         # δ at the orbit's n section points: the quantity of the brute-force points beneath
-        sd = np.asarray(br.section_delta).reshape(om.size, -1) * br_scale(branches, bifurcation_ds)
+        sd = np.asarray(br.section_delta).reshape(om.size, -1) * br.length_scale * MICRO
         stable = np.asarray(br.stable)
         color = f"C{k % 10}"
         for (part, ls), j in itertools.product(((stable, "-"), (~stable, "--")), range(sd.shape[1])):
@@ -588,20 +587,14 @@ def plot_branches(branches, bifurcation_ds=None, direction: str = "up"):
             )
             labelled.add(p.kind)
     ax.set_ylabel("stroboscopic δ (µm)")
-    ax.set_title("Continuation of periodic orbits over the brute-force diagram")
+    over = " over the brute-force diagram" if bifurcation_ds is not None else ""
+    ax.set_title(f"Continuation of periodic orbits{over}")
     ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False, fontsize=8, markerscale=1.2)
     ax2.axhline(0, color="0.5", lw=0.6)
     ax2.set_ylabel("λ₁ (1/mesh period)")
     ax2.set_xlabel("dimensionless mesh frequency Ω")
     ax2.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False, fontsize=8, markerscale=2)
     return fig
-
-
-def br_scale(branches, ds) -> float:
-    """Branch max δ is dimensionless (over b); plot it in µm like the section."""
-    if ds is None:
-        return 1.0
-    return ds.attrs["half_backlash_m"] * 1e6
 
 
 # -- damage signatures ------------------------------------------------------------------------------

@@ -3,9 +3,10 @@
 A saved result says what it is through its variables and attributes (`result_kind`): a
 response (or orbit) has a time series, a bifurcation sweep its section points and swept
 parameter, a frequency response `kind = "frequency_response"`, a map store `geardyn_map`, a
-TVMS file `k_mesh`. `replot` draws each kind with the figures of the command that made it;
-`compare` computes two configurations side by side (TVMS, frequency response, bifurcation
-diagram from the same up/down sweeps) and overlays them, each labelled by its config.
+TVMS file `k_mesh`, a continuation branch (`geardyn continue`) its multipliers per point.
+`replot` draws each kind with the figures of the command that made it; `compare` computes two
+configurations side by side (TVMS, frequency response, bifurcation diagram from the same
+up/down sweeps) and overlays them, each labelled by its config.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import numpy as np
 from geardyn import plots
 from geardyn.outdir import result_files
 
-KINDS = ("response", "bifurcation", "frequency_response", "map", "tvms")
+KINDS = ("response", "bifurcation", "frequency_response", "map", "tvms", "branch")
 
 
 def result_kind(ds) -> str:
@@ -35,6 +36,8 @@ def result_kind(ds) -> str:
         return "response"
     if "k_mesh" in v and "theta" in ds.dims:
         return "tvms"
+    if "multiplier_real" in v and "length_scale_m" in a:
+        return "branch"
     raise ValueError(
         f"not a result geardyn can re-plot (one of {', '.join(KINDS)}): variables "
         f"{', '.join(sorted(map(str, ds.data_vars))[:8])}"
@@ -103,12 +106,19 @@ def _tvms_figures(ds) -> dict:
     return {"tvms.png": plots.plot_tvms_datasets({label: ds})}
 
 
+def _branch_figures(ds) -> dict:
+    from geardyn.floquet import Branch
+
+    return {"branches.png": plots.plot_branches([Branch.from_dataset(ds)])}
+
+
 FIGURES = {
     "response": _response_figures,
     "bifurcation": _bifurcation_figures,
     "frequency_response": _frequency_figures,
     "map": _map_figures,
     "tvms": _tvms_figures,
+    "branch": _branch_figures,
 }
 
 
