@@ -341,3 +341,26 @@ def test_branch_figure_plots_like_with_like(continue_run, tmp_path):
     assert (
         _strict_json(r.stdout)["figures"] == ["branches.png"] and (tmp_path / "branches.png").stat().st_size
     )
+
+
+def test_paper_fold_and_grazing_do_not_depend_on_the_step(paper):
+    """On the paper preset the fold of the P-1 branch (refined along the arclength: at fixed Ω the
+    secant's trial points fell on either sheet, 2e-6 off at step 2e-3) and the grazing of the
+    doubled branch come out the same to their tolerance for two arclength steps; the grazing lies
+    between the P-2 orbits just either side of it."""
+    from geardyn.jobs import _guess
+
+    guess = _guess(paper, 0.952, 1)
+    found = []
+    for step in (1e-3, 2e-3):
+        branches = fq.continue_orbit(paper, (0.952, 0.99), 1, guess, step=step, switch_period_doubling=True)
+        points = {(p.kind, b.period): p for b in branches for p in b.points}
+        found.append((points["fold", 1], points["grazing", 2]))
+    for a, b in zip(*found):
+        assert a.tolerance <= 0.5e-8 and b.tolerance <= 0.5e-8
+        assert abs(a.omega - b.omega) <= a.tolerance + b.tolerance, (a.kind, a.omega, b.omega)
+    graze = found[0][1]
+    margin = 10 * graze.tolerance
+    before = fq.periodic_orbit(paper, graze.omega - margin, 2, graze.state)
+    after = fq.periodic_orbit(paper, graze.omega + margin, 2, graze.state)
+    assert before.impacts["contact_loss"] == 2 and after.impacts["contact_loss"] == 1

@@ -26,10 +26,6 @@ from geardyn.system import STATE_NAMES, GearBearingSystem
 
 #: The solver of shooting and continuation: the monodromy matrix and residuals to ~1e-10.
 TIGHT = Solver(rtol=1e-11, atol=1e-13)
-#: How far round-off moves a located fold in Ω, whatever the bisection's bracket: the branch
-#: turns there and the test function is flat (half the spread 0.97444370 … 0.97444464 of the
-#: paper preset's fold across builds of the core, docs/floquet.md).
-FOLD_ROUND_OFF = 5e-7
 
 
 def _check_system(system):
@@ -252,11 +248,15 @@ def periodic_orbit(
 def minimal_period(system: GearBearingSystem, orbit: PeriodicOrbit, rel_tol: float = 1e-7) -> int:
     """The smallest d dividing the orbit's period n with P^d(x) = x (to `rel_tol` of the state):
     a "P-3 orbit" of a P-1 attractor is the P-1 orbit, its multipliers cubed."""
-    n, x = orbit.period, orbit.state
+    return _repeats_after(system, orbit.omega, orbit.state, orbit.period, max(rel_tol, 10 * orbit.residual))
+
+
+def _repeats_after(system, omega, x, n: int, rel_tol: float, solver=TIGHT) -> int:
+    """The smallest d dividing n with P^d(x) = x to `rel_tol` of the state (n if none)."""
     scale = max(1.0, float(np.max(np.abs(x))))
     for d in (d for d in range(1, n) if n % d == 0):
-        px, _, _ = section_flow(system, orbit.omega, x, d)
-        if np.max(np.abs(px - x)) / scale <= max(rel_tol, 10 * orbit.residual):
+        px, _, _ = section_flow(system, omega, x, d, tol=solver)
+        if np.max(np.abs(px - x)) / scale <= rel_tol:
             return d
     return n
 
@@ -428,6 +428,37 @@ def _orbit_deltas(system, omega, x, period) -> tuple[float, np.ndarray]:
     return float(ds.delta.max()) / system.scale_length, ds.strobe_delta.values / system.scale_length
 
 
+def _residual(system, period, z, solver):
+    """G(z) = Pⁿ(x; Ω) − x at z = (x, Ω), the monodromy matrix and the run's record."""
+    px, m, raw = section_flow(system, z[-1], z[:-1], period, tol=solver)
+    return px - z[:-1], m, raw
+
+
+def _jac_omega(system, period, z, solver, h=1e-7):
+    """∂G/∂Ω at z by central differences."""
+    dz = np.append(np.zeros(z.size - 1), h)
+    return (_residual(system, period, z + dz, solver)[0] - _residual(system, period, z - dz, solver)[0]) / (
+        2 * h
+    )
+
+
+def _correct(system, period, zp, t, solver, max_iter: int = 12):
+    """The branch point on the hyperplane through zp normal to t: Newton on
+    [G(z); tᵀ(z − zp)] = 0 (the pseudo-arclength corrector), as (z, monodromy, the run's
+    record), or None when it does not converge."""
+    n = zp.size - 1
+    zc = zp.copy()
+    for _ in range(max_iter):
+        gc, mc, rawc = _residual(system, period, zc, solver)
+        if np.max(np.abs(gc)) < 1e-10 * max(1, np.max(np.abs(zc[:-1]))):
+            return zc, mc, rawc
+        jc = np.vstack(
+            [np.hstack([mc - np.eye(n), _jac_omega(system, period, zc, solver)[:, None]]), t[None, :]]
+        )
+        zc = zc - np.linalg.solve(jc, np.append(gc, t @ (zc - zp)))
+    return None
+
+
 def continue_orbit(
     system: GearBearingSystem,
     omega_range: tuple[float, float],
@@ -465,15 +496,6 @@ def continue_orbit(
     branch = Branch(period, revolution_period=system.revolution_period, length_scale=system.scale_length)
     branches = [branch]
 
-    def residual(zz):
-        px, m, raw = section_flow(system, zz[-1], zz[:-1], period, tol=solver)
-        return px - zz[:-1], m, raw
-
-    def jac_omega(zz, h=1e-7):
-        gp, _, _ = residual(zz + np.append(np.zeros(n), h))
-        gm, _, _ = residual(zz - np.append(np.zeros(n), h))
-        return (gp - gm) / (2 * h)
-
     def record(zz, m):
         mu = _sorted_multipliers(m)
         branch.omega.append(float(zz[-1]))
@@ -485,7 +507,7 @@ def continue_orbit(
         branch.section_delta.append(section)
         return mu
 
-    g, m, raw = residual(z)
+    g, m, raw = _residual(system, period, z, solver)
     mu = record(z, m)
     events = tuple(raw["event_counts"])
     prev_tests = _test_functions(mu)
@@ -498,34 +520,35 @@ def continue_orbit(
     branch.stopped = f"{max_points} points computed (max_points), at Ω = {z[-1]:.6f}"
     for _ in range(max_points):
         # tangent: null vector of [G_x − I | G_Ω], oriented along the previous tangent
-        jac = np.hstack([m - np.eye(n), jac_omega(z)[:, None]])
+        jac = np.hstack([m - np.eye(n), _jac_omega(system, period, z, solver)[:, None]])
         t = np.linalg.svd(jac)[2][-1]
         t = t if t @ tangent >= 0 else -t
         tangent = t
         # never predict beyond the end of the range: shorten the step to land on it
         if (z[-1] + ds * t[-1] - w1) * direction > 0:
             ds = (w1 - z[-1]) / t[-1]
-        # predictor + corrector (Newton on [G; tᵀ(z − z_pred)] = 0)
-        zp = z + ds * t
-        zc = zp.copy()
-        ok = False
-        for _it in range(12):
-            gc, mc, rawc = residual(zc)
-            if np.max(np.abs(gc)) < 1e-10 * max(1, np.max(np.abs(zc[:-1]))):
-                ok = True
-                break
-            jc = np.vstack([np.hstack([mc - np.eye(n), jac_omega(zc)[:, None]]), t[None, :]])
-            zc = zc - np.linalg.solve(jc, np.append(gc, t @ (zc - zp)))
-        if not ok:
+        # predictor + corrector
+        corrected = _correct(system, period, z + ds * t, t, solver)
+        if corrected is None:
             if ds < 1e-6:
                 branch.stopped = f"corrector failed at Ω = {z[-1]:.6f} (no orbit found near the branch)"
+                break
+            ds *= 0.5
+            continue
+        zc, mc, rawc = corrected
+        if period > 1 and (d := _repeats_after(system, zc[-1], zc[:-1], period, 1e-7, solver)) < period:
+            # the corrector fell onto the P-d orbit (run n/d times): a step too long near a grazing
+            # or a turn, else the branch merges into it (inverse period doubling)
+            if ds < 1e-6:
+                branch.stopped = f"merged into the P-{d} orbit at Ω = {zc[-1]:.6f}"
                 break
             ds *= 0.5
             continue
         if not inside(zc[-1]):
             if (zc[-1] - w1) * direction > 0:  # the corrector stepped past the end: solve at it
                 end = periodic_orbit(system, w1, period, zc[:-1], solver=solver)
-                zc, (gc, mc, rawc) = np.append(end.state, w1), residual(np.append(end.state, w1))
+                zc = np.append(end.state, w1)
+                _, mc, rawc = _residual(system, period, zc, solver)
             else:
                 branch.stopped = f"the branch folded back out of the range at Ω = {z[-1]:.6f}"
                 break
@@ -540,7 +563,7 @@ def continue_orbit(
         tests = _test_functions(mu)
         for kind in ("period_doubling", "fold", "neimark_sacker"):
             if _crossed(kind, prev_tests, tests):
-                pt = _refine(system, period, z, zc, kind, refine_tol, solver, n)
+                pt = _refine(system, period, z, zc, kind, refine_tol, solver)
                 if not inside(pt.omega):
                     continue
                 branch.points.append(pt)
@@ -561,46 +584,55 @@ def _grazed(events: tuple, counts: tuple, loss_speed: float | None) -> bool:
     return tuple(counts) != events or (loss_speed is not None and loss_speed < 1e-6)
 
 
-def _bisect(za, zb, tol, same_side_as_a):
+def _bisect(za, zb, span, tol, same_side_as_a):
     """Bisection along the secant between two branch points for the change of
-    `same_side_as_a(Ω, guess)` → (True on za's side / False / None: undecided, an orbit): the
-    final bracket [s_lo, s_hi] (s = 0 at za, 1 at zb), narrowed until its width in Ω is ≤ tol
-    or a trial point is undecided, and the orbit last found on za's side (None if none)."""
+    `same_side_as_a(z)` → (True on za's side / False / None: undecided, what it found) at the
+    secant point z: the final bracket [s_lo, s_hi] (s = 0 at za, 1 at zb), narrowed until
+    (s_hi − s_lo)·`span` ≤ tol or a trial point is undecided, and what was last found on za's
+    side (None if nothing)."""
     lo, hi, last = 0.0, 1.0, None
-    while abs((hi - lo) * (zb[-1] - za[-1])) > tol:
+    while (hi - lo) * span > tol:
         mid = 0.5 * (lo + hi)
-        side, orb = same_side_as_a(*_on_secant(za, zb, mid))
+        side, found = same_side_as_a(za + mid * (zb - za))
         if side is None:
             break
         if side:
-            lo, last = mid, orb
+            lo, last = mid, found
         else:
             hi = mid
     return lo, hi, last
 
 
-def _on_secant(za, zb, s):
-    """(Ω, state) at s along the secant from za (s = 0) to zb (s = 1)."""
-    z = za + s * (zb - za)
-    return z[-1], z[:-1]
+def _branch_point(system, period, z, normal, solver):
+    """(Ω, state, multipliers) of the branch point from the trial point z: shot at the Ω of z
+    (`normal` None: where the branch is a graph over Ω), else corrected on the hyperplane
+    through z normal to `normal` (at a fold, where an Ω of the secant has two orbits or none)."""
+    if normal is None:
+        orb = periodic_orbit(system, z[-1], period, z[:-1], solver=solver)
+        return orb.omega, orb.state, orb.multipliers
+    corrected = _correct(system, period, z, normal, solver)
+    if corrected is None:
+        raise RuntimeError(f"no orbit on the branch near Ω = {z[-1]:.8f} (fold refinement)")
+    zc, m, _ = corrected
+    return float(zc[-1]), zc[:-1], _sorted_multipliers(m)
 
 
-def _refine(system, period, za, zb, kind, tol, solver, n) -> BifurcationPoint:
+def _refine(system, period, za, zb, kind, tol, solver) -> BifurcationPoint:
     """Bisection on the test function along the secant between two corrected branch points,
-    each trial point corrected back onto the branch at fixed Ω."""
-    f_a = _test_functions(periodic_orbit(system, za[-1], period, za[:-1], solver=solver).multipliers)[kind]
+    each trial point brought back onto the branch: at fixed Ω, or for a fold across the secant
+    (the branch turns in Ω there), bisecting its arclength: |ΔΩ| ≤ |Δz| bounds the tolerance."""
+    fold = kind == "fold"
+    normal = (zb - za) / np.linalg.norm(zb - za) if fold else None
+    span = float(np.linalg.norm(zb - za)) if fold else abs(zb[-1] - za[-1])
+    f_a = _test_functions(_branch_point(system, period, za, normal, solver)[2])[kind]
 
-    def same_side(w, guess):
-        orb = periodic_orbit(system, w, period, guess, solver=solver)
-        return np.sign(_test_functions(orb.multipliers)[kind]) == np.sign(f_a), orb
+    def same_side(z):
+        found = _branch_point(system, period, z, normal, solver)
+        return np.sign(_test_functions(found[2])[kind]) == np.sign(f_a), found
 
-    lo, hi, _ = _bisect(za, zb, tol, same_side)
-    w, guess = _on_secant(za, zb, 0.5 * (lo + hi))
-    orb = periodic_orbit(system, w, period, guess, solver=solver)
-    half = 0.5 * abs((hi - lo) * (zb[-1] - za[-1]))
-    if kind == "fold":
-        half = max(half, FOLD_ROUND_OFF)
-    return BifurcationPoint(kind, orb.omega, orb.state, orb.multipliers, tolerance=half)
+    lo, hi, _ = _bisect(za, zb, span, tol, same_side)
+    omega, state, mu = _branch_point(system, period, za + 0.5 * (lo + hi) * (zb - za), normal, solver)
+    return BifurcationPoint(kind, omega, state, mu, tolerance=0.5 * (hi - lo) * span)
 
 
 def _refine_grazing(
@@ -611,17 +643,17 @@ def _refine_grazing(
     final bracket, reported as its middle ± half its width (wider than `tol` when shooting
     fails right next to it), and the last orbit before it (the point's state and multipliers)."""
 
-    def same_side(w, guess):
+    def same_side(z):
         try:
-            orb = periodic_orbit(system, w, period, guess, solver=solver)
+            orb = periodic_orbit(system, z[-1], period, z[:-1], solver=solver)
         except RuntimeError:  # no orbit next to the grazing: keep the bracket reached
             return None, None
         return not _grazed(events, tuple(orb.impacts.values()), orb.min_loss_speed), orb
 
-    lo, hi, before = _bisect(za, zb, tol, same_side)
+    lo, hi, before = _bisect(za, zb, abs(zb[-1] - za[-1]), tol, same_side)
     if before is None:
         before = periodic_orbit(system, za[-1], period, za[:-1], solver=solver)
-    w_lo, w_hi = (_on_secant(za, zb, s)[0] for s in (lo, hi))
+    w_lo, w_hi = (za[-1] + s * (zb[-1] - za[-1]) for s in (lo, hi))
     point = BifurcationPoint(
         "grazing",
         float(0.5 * (w_lo + w_hi)),
