@@ -320,9 +320,9 @@ def spectrum(ds, variable: str = "delta"):
 
 
 def line_spectrum(ds, variable: str = "delta"):
-    """The harmonics of a periodic orbit's record (exactly its period: `orbit_period` in attrs,
-    as orbit.nc has it): the DFT needs no window, each line is one harmonic's amplitude; orders
-    of the mesh frequency, the mean (order 0) left out."""
+    """The harmonics of a periodic orbit's record (exactly its `orbit_mesh_periods` mesh
+    periods, as orbit.nc has it): the DFT needs no window, each line is one harmonic's
+    amplitude; orders of the mesh frequency, the mean (order 0) left out."""
     y = ds[variable].values
     amp = 2 * np.abs(np.fft.rfft(y - y.mean())) / y.size
     orders = np.arange(amp.size) / ds.attrs["orbit_mesh_periods"]
