@@ -763,7 +763,8 @@ def plot(
     out: Out = Path("out/plot"),
     as_json: Json = False,
 ):
-    """Re-plot a saved result (response, bifurcation, frequency response, map, TVMS) by its kind."""
+    """Re-plot a saved result (response or orbit, bifurcation, frequency response, map, TVMS,
+    continuation branch) by its kind."""
     from geardyn import replot
 
     with _locked(out):
@@ -1002,6 +1003,7 @@ def orbit(
             "|μ| = " + ", ".join(f"{m:.5f}" for m in s["multipliers_abs"]),
             f"largest Lyapunov exponent ln|μ|/n = {s['largest_lyapunov_per_period']:.5f} per mesh period",
             f"events per orbit: {s['impacts']}",
+            f"wrote {len(s['files'])} files to {out}",
         ],
     )
 
@@ -1030,7 +1032,7 @@ def continue_(
         s,
         as_json,
         [
-            f"{p['kind']:<16} Ω = {p['omega']:.8f}  (P-{p['period']} branch {p['branch']})"
+            f"{p['kind']:<16} Ω = {p['omega_text']}  (P-{p['period']} branch {p['branch']})"
             for p in s["bifurcations"]
         ]
         + [

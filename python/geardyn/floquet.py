@@ -9,7 +9,7 @@ periods (one when the teeth are alike), from the start of a mesh period n ≡ 0 
 of period n is periodic over n revolutions and its multipliers are those of the revolution map.
 * `continue_orbit`: pseudo-arclength continuation in Ω through folds, with detection and
   refinement of period doubling (multiplier through −1), fold (+1) and Neimark–Sacker (complex
-  pair through the unit circle), grazing detection, and branch switching at period doubling;
+  pair through the unit circle) and grazing, and branch switching at period doubling;
 * `lyapunov`: Benettin/QR Lyapunov spectrum (per mesh period).
 """
 
@@ -116,6 +116,62 @@ class PeriodicOrbit:
         }
 
 
+def multiplier_variables(mu: np.ndarray, dims: tuple) -> dict:
+    """Dataset variables of complex multipliers `mu` over `dims`: real and imaginary parts and
+    modulus (units "1": multipliers are ratios)."""
+    parts = {
+        "real": ("real part", mu.real),
+        "imag": ("imaginary part", mu.imag),
+        "abs": ("modulus", np.abs(mu)),
+    }
+    return {
+        f"multiplier_{k}": (dims, v, {"units": "1", "long_name": f"Floquet multiplier, {what}"})
+        for k, (what, v) in parts.items()
+    }
+
+
+def orbit_dataset(system: GearBearingSystem, orbit: PeriodicOrbit, samples_per_period: int = 256):
+    """One period of the orbit (n·R mesh periods from its state, with shooting's solver) as
+    `simulate` records it, saying what the orbit is: its class is P-n by construction (the
+    record-based classification of one period cannot tell), its multipliers (`multiplier_real`,
+    `multiplier_imag`, `multiplier_abs`, largest first), stability, residual and the events per
+    orbit period in attrs (`impacts_json`); `orbit_json` is the whole summary."""
+    from geardyn.io import to_json
+    from geardyn.options import SETTLED_NAMES, motion_name, section_unit
+    from geardyn.simulate import simulate
+
+    r = orbit.revolution_period
+    ds = simulate(
+        system,
+        omega=orbit.omega,
+        transient=0,
+        periods=orbit.mesh_periods,
+        samples_per_period=samples_per_period,
+        initial_state=orbit.state,
+        rtol=TIGHT.rtol,
+        atol=TIGHT.atol,
+        lyapunov_periods=0,
+    )
+    ds = ds.assign(multiplier_variables(orbit.multipliers, ("multiplier",)))
+    for stale in ("line_fraction", "lyapunov"):
+        ds.attrs.pop(stale, None)
+    ds.attrs.update(
+        motion=motion_name(orbit.period, section_unit(r, r)),
+        motion_code=orbit.period,
+        settled=SETTLED_NAMES[1],
+        settled_note=f"periodic orbit by shooting: |Pⁿ(x) − x| = {orbit.residual:.1e} of the state",
+        orbit_period=orbit.period,
+        orbit_mesh_periods=orbit.mesh_periods,
+        stability="stable" if orbit.stable else "unstable",
+        residual=orbit.residual,
+        newton_iterations=orbit.iterations,
+        largest_lyapunov_per_period=orbit.largest_lyapunov,
+        impacts_json=to_json(orbit.impacts, indent=None),
+        orbit_json=to_json(orbit.summary(), indent=None),
+    )
+    return ds
+
+
 def _sorted_multipliers(m: np.ndarray) -> np.ndarray:
     mu = np.linalg.eigvals(m)
     return mu[np.argsort(-np.abs(mu), kind="stable")]
@@ -192,11 +248,15 @@ def periodic_orbit(
 def minimal_period(system: GearBearingSystem, orbit: PeriodicOrbit, rel_tol: float = 1e-7) -> int:
     """The smallest d dividing the orbit's period n with P^d(x) = x (to `rel_tol` of the state):
     a "P-3 orbit" of a P-1 attractor is the P-1 orbit, its multipliers cubed."""
-    n, x = orbit.period, orbit.state
+    return _repeats_after(system, orbit.omega, orbit.state, orbit.period, max(rel_tol, 10 * orbit.residual))
+
+
+def _repeats_after(system, omega, x, n: int, rel_tol: float, solver=TIGHT) -> int:
+    """The smallest d dividing n with P^d(x) = x to `rel_tol` of the state (n if none)."""
     scale = max(1.0, float(np.max(np.abs(x))))
     for d in (d for d in range(1, n) if n % d == 0):
-        px, _, _ = section_flow(system, orbit.omega, x, d)
-        if np.max(np.abs(px - x)) / scale <= max(rel_tol, 10 * orbit.residual):
+        px, _, _ = section_flow(system, omega, x, d, tol=solver)
+        if np.max(np.abs(px - x)) / scale <= rel_tol:
             return d
     return n
 
@@ -216,6 +276,31 @@ class BifurcationPoint:
     state: np.ndarray
     multipliers: np.ndarray
     note: str = ""
+    tolerance: float = math.nan  # |Ω − Ω*| ≤ tolerance: half the width of the final bracket
+
+    def summary(self) -> dict:
+        mu = np.asarray(self.multipliers)
+        return {
+            "kind": self.kind,
+            "omega": float(self.omega),
+            "omega_tolerance": self.tolerance,
+            "note": self.note,
+            "multipliers_real": mu.real.tolist(),
+            "multipliers_imag": mu.imag.tolist(),
+        }
+
+    @property
+    def omega_text(self) -> str:
+        """Ω with the decimals the bracket guarantees (the last one to ±1 after rounding)."""
+        return f"{self.omega:.{omega_decimals(self.tolerance)}f}"
+
+
+def omega_decimals(tolerance: float) -> int:
+    """Decimals d of a value known to ±`tolerance`: rounding to d adds ≤ 10⁻ᵈ/2, so the printed
+    value is within one unit of its last digit when 10⁻ᵈ ≥ 2·tolerance (6 when not known)."""
+    if not (math.isfinite(tolerance) and tolerance > 0):
+        return 6
+    return max(0, math.floor(-math.log10(2 * tolerance)))
 
 
 @dataclass
@@ -225,30 +310,81 @@ class Branch:
     states: list = field(default_factory=list)
     multipliers: list = field(default_factory=list)
     stable: list = field(default_factory=list)
-    max_delta: list = field(default_factory=list)
+    max_delta: list = field(default_factory=list)  # max δ over the orbit (dimensionless)
+    section_delta: list = field(default_factory=list)  # δ at the orbit's n section points (dimensionless)
     points: list = field(default_factory=list)  # BifurcationPoint
     stopped: str = ""
+    revolution_period: int = 1  # R: mesh periods per period of the section
+    length_scale: float = math.nan  # b_c (m): the unit of the dimensionless δ
 
     def to_dataset(self, system: GearBearingSystem):
         import xarray as xr
 
-        from geardyn.io import provenance
+        from geardyn.io import provenance, to_json
 
-        mu = np.array(self.multipliers)
         ds = xr.Dataset(
             {
-                "state": (("point", "state_name"), np.array(self.states)),
-                "multiplier_real": (("point", "k"), mu.real),
-                "multiplier_imag": (("point", "k"), mu.imag),
+                "state": (
+                    ("point", "state_name"),
+                    np.array(self.states),
+                    {"units": "1", "long_name": "orbit state on the section, over b_c"},
+                ),
+                **multiplier_variables(np.array(self.multipliers), ("point", "k")),
                 "stable": (("point",), np.array(self.stable)),
-                "max_delta": (("point",), np.array(self.max_delta) * system.scale_length, {"units": "m"}),
+                "max_delta": (
+                    ("point",),
+                    np.array(self.max_delta) * system.scale_length,
+                    {"units": "m", "long_name": "largest δ over the orbit"},
+                ),
+                "section_delta": (
+                    ("point", "section"),
+                    np.array(self.section_delta).reshape(len(self.omega), self.period) * system.scale_length,
+                    {"units": "m", "long_name": "δ at the orbit's stroboscopic points"},
+                ),
             },
-            coords={"omega": ("point", np.array(self.omega)), "state_name": STATE_NAMES[system.form]},
+            coords={
+                "omega": ("point", np.array(self.omega), {"units": "1", "long_name": "Ω = ω_h/ω_n"}),
+                "state_name": STATE_NAMES[system.form],
+            },
         )
         ds.attrs.update(provenance(system, period=self.period))
-        ds.attrs["bifurcations"] = str([(p.kind, p.omega) for p in self.points])
+        ds.attrs["bifurcations_json"] = to_json([p.summary() for p in self.points], indent=None)
         ds.attrs["stopped"] = self.stopped
+        ds.attrs["orbit_period"] = self.period
+        ds.attrs["revolution_period"] = self.revolution_period
+        ds.attrs["length_scale_m"] = system.scale_length
         return ds
+
+    @classmethod
+    def from_dataset(cls, ds) -> Branch:
+        """The branch a `to_dataset` file holds (without the points' states), e.g. to re-plot it."""
+        import json
+
+        scale = float(ds.attrs["length_scale_m"])
+        points = [
+            BifurcationPoint(
+                p["kind"],
+                p["omega"],
+                np.empty(0),
+                np.array(p["multipliers_real"]) + 1j * np.array(p["multipliers_imag"]),
+                p["note"],
+                math.nan if p["omega_tolerance"] is None else p["omega_tolerance"],
+            )
+            for p in json.loads(ds.attrs["bifurcations_json"])
+        ]
+        return cls(
+            int(ds.attrs["orbit_period"]),
+            omega=list(ds.omega.values),
+            states=list(ds.state.values),
+            multipliers=list(ds.multiplier_real.values + 1j * ds.multiplier_imag.values),
+            stable=list(ds.stable.values),
+            max_delta=list(ds.max_delta.values / scale),
+            section_delta=list(ds.section_delta.values / scale),
+            points=points,
+            stopped=str(ds.attrs["stopped"]),
+            revolution_period=int(ds.attrs["revolution_period"]),
+            length_scale=scale,
+        )
 
 
 def _test_functions(mu: np.ndarray) -> dict:
@@ -275,7 +411,8 @@ def _crossed(kind: str, before: dict, after: dict) -> bool:
     return np.sign(after[kind]) != np.sign(before[kind]) and after[kind] != 0
 
 
-def _max_delta(system, omega, x, period):
+def _orbit_deltas(system, omega, x, period) -> tuple[float, np.ndarray]:
+    """The largest δ over the orbit from x and δ at its `period` section points (dimensionless)."""
     from geardyn.simulate import simulate
 
     ds = simulate(
@@ -286,8 +423,40 @@ def _max_delta(system, omega, x, period):
         samples_per_period=64,
         initial_state=x,
         record_events=False,
+        lyapunov_periods=0,
     )
-    return float(ds.delta.max()) / system.scale_length
+    return float(ds.delta.max()) / system.scale_length, ds.strobe_delta.values / system.scale_length
+
+
+def _residual(system, period, z, solver):
+    """G(z) = Pⁿ(x; Ω) − x at z = (x, Ω), the monodromy matrix and the run's record."""
+    px, m, raw = section_flow(system, z[-1], z[:-1], period, tol=solver)
+    return px - z[:-1], m, raw
+
+
+def _jac_omega(system, period, z, solver, h=1e-7):
+    """∂G/∂Ω at z by central differences."""
+    dz = np.append(np.zeros(z.size - 1), h)
+    return (_residual(system, period, z + dz, solver)[0] - _residual(system, period, z - dz, solver)[0]) / (
+        2 * h
+    )
+
+
+def _correct(system, period, zp, t, solver, max_iter: int = 12):
+    """The branch point on the hyperplane through zp normal to t: Newton on
+    [G(z); tᵀ(z − zp)] = 0 (the pseudo-arclength corrector), as (z, monodromy, the run's
+    record), or None when it does not converge."""
+    n = zp.size - 1
+    zc = zp.copy()
+    for _ in range(max_iter):
+        gc, mc, rawc = _residual(system, period, zc, solver)
+        if np.max(np.abs(gc)) < 1e-10 * max(1, np.max(np.abs(zc[:-1]))):
+            return zc, mc, rawc
+        jc = np.vstack(
+            [np.hstack([mc - np.eye(n), _jac_omega(system, period, zc, solver)[:, None]]), t[None, :]]
+        )
+        zc = zc - np.linalg.solve(jc, np.append(gc, t @ (zc - zp)))
+    return None
 
 
 def continue_orbit(
@@ -307,7 +476,8 @@ def continue_orbit(
 
     Detects period doubling, fold and Neimark–Sacker points by sign changes of their test
     functions and refines each by bisection along the branch to `refine_tol` in Ω; detects
-    grazing (a change of the impact sequence, or |δ̇| at contact loss → 0) and stops there. With
+    grazing (a change of the impact sequence, or |δ̇| at contact loss → 0), refines it the same
+    way and stops there (each point's `tolerance`: half its final bracket). With
     `switch_period_doubling`, continues the doubled branch from each period-doubling point.
     Returns the branches computed (the first is the one asked for).
     """
@@ -323,29 +493,22 @@ def continue_orbit(
     z = np.append(orbit.state, w0)
     tangent = np.zeros(n + 1)
     tangent[-1] = direction
-    branch = Branch(period)
+    branch = Branch(period, revolution_period=system.revolution_period, length_scale=system.scale_length)
     branches = [branch]
 
-    def residual(zz):
-        px, m, raw = section_flow(system, zz[-1], zz[:-1], period, tol=solver)
-        return px - zz[:-1], m, raw
-
-    def jac_omega(zz, h=1e-7):
-        gp, _, _ = residual(zz + np.append(np.zeros(n), h))
-        gm, _, _ = residual(zz - np.append(np.zeros(n), h))
-        return (gp - gm) / (2 * h)
-
-    def record(zz, m, raw):
+    def record(zz, m):
         mu = _sorted_multipliers(m)
         branch.omega.append(float(zz[-1]))
         branch.states.append(zz[:-1].copy())
         branch.multipliers.append(mu)
         branch.stable.append(bool(np.max(np.abs(mu)) < 1))
-        branch.max_delta.append(_max_delta(system, zz[-1], zz[:-1], period))
+        peak, section = _orbit_deltas(system, zz[-1], zz[:-1], period)
+        branch.max_delta.append(peak)
+        branch.section_delta.append(section)
         return mu
 
-    g, m, raw = residual(z)
-    mu = record(z, m, raw)
+    g, m, raw = _residual(system, period, z, solver)
+    mu = record(z, m)
     events = tuple(raw["event_counts"])
     prev_tests = _test_functions(mu)
     lo, hi = sorted((w0, w1))
@@ -357,63 +520,57 @@ def continue_orbit(
     branch.stopped = f"{max_points} points computed (max_points), at Ω = {z[-1]:.6f}"
     for _ in range(max_points):
         # tangent: null vector of [G_x − I | G_Ω], oriented along the previous tangent
-        jac = np.hstack([m - np.eye(n), jac_omega(z)[:, None]])
+        jac = np.hstack([m - np.eye(n), _jac_omega(system, period, z, solver)[:, None]])
         t = np.linalg.svd(jac)[2][-1]
         t = t if t @ tangent >= 0 else -t
         tangent = t
         # never predict beyond the end of the range: shorten the step to land on it
         if (z[-1] + ds * t[-1] - w1) * direction > 0:
             ds = (w1 - z[-1]) / t[-1]
-        # predictor + corrector (Newton on [G; tᵀ(z − z_pred)] = 0)
-        zp = z + ds * t
-        zc = zp.copy()
-        ok = False
-        for _it in range(12):
-            gc, mc, rawc = residual(zc)
-            if np.max(np.abs(gc)) < 1e-10 * max(1, np.max(np.abs(zc[:-1]))):
-                ok = True
-                break
-            jc = np.vstack([np.hstack([mc - np.eye(n), jac_omega(zc)[:, None]]), t[None, :]])
-            zc = zc - np.linalg.solve(jc, np.append(gc, t @ (zc - zp)))
-        if not ok:
+        # predictor + corrector
+        corrected = _correct(system, period, z + ds * t, t, solver)
+        if corrected is None:
             if ds < 1e-6:
                 branch.stopped = f"corrector failed at Ω = {z[-1]:.6f} (no orbit found near the branch)"
+                break
+            ds *= 0.5
+            continue
+        zc, mc, rawc = corrected
+        if period > 1 and (d := _repeats_after(system, zc[-1], zc[:-1], period, 1e-7, solver)) < period:
+            # the corrector fell onto the P-d orbit (run n/d times): a step too long near a grazing
+            # or a turn, else the branch merges into it (inverse period doubling)
+            if ds < 1e-6:
+                branch.stopped = f"merged into the P-{d} orbit at Ω = {zc[-1]:.6f}"
                 break
             ds *= 0.5
             continue
         if not inside(zc[-1]):
             if (zc[-1] - w1) * direction > 0:  # the corrector stepped past the end: solve at it
                 end = periodic_orbit(system, w1, period, zc[:-1], solver=solver)
-                zc, (gc, mc, rawc) = np.append(end.state, w1), residual(np.append(end.state, w1))
+                zc = np.append(end.state, w1)
+                _, mc, rawc = _residual(system, period, zc, solver)
             else:
                 branch.stopped = f"the branch folded back out of the range at Ω = {z[-1]:.6f}"
                 break
         new_events = tuple(rawc["event_counts"])
-        loss_speed = rawc["min_loss_speed"]
-        if new_events != events or (loss_speed is not None and loss_speed < 1e-6):
-            branch.points.append(
-                BifurcationPoint(
-                    "grazing",
-                    float(zc[-1]),
-                    zc[:-1].copy(),
-                    _sorted_multipliers(mc),
-                    f"impact sequence {events} → {new_events}",
-                )
-            )
-            branch.stopped = f"grazing at Ω ≈ {zc[-1]:.6f} (impact sequence {events} → {new_events})"
+        if _grazed(events, new_events, rawc["min_loss_speed"]):
+            pt, before = _refine_grazing(system, period, z, zc, events, new_events, refine_tol, solver)
+            record(np.append(before.state, before.omega), before.monodromy)  # the branch ends there
+            branch.points.append(pt)
+            branch.stopped = f"grazing at Ω = {pt.omega_text} ({pt.note})"
             break
         mu = _sorted_multipliers(mc)
         tests = _test_functions(mu)
         for kind in ("period_doubling", "fold", "neimark_sacker"):
             if _crossed(kind, prev_tests, tests):
-                pt = _refine(system, period, z, zc, kind, refine_tol, solver, n)
+                pt = _refine(system, period, z, zc, kind, refine_tol, solver)
                 if not inside(pt.omega):
                     continue
                 branch.points.append(pt)
                 if kind == "period_doubling" and switch_period_doubling:
                     branches += _switch_branch(system, pt, period, w1, step, max_points, refine_tol, solver)
         z, m, raw, prev_tests = zc, mc, rawc, tests
-        record(z, m, raw)
+        record(z, m)
         if (z[-1] - w1) * direction >= -1e-12:
             branch.stopped = f"reached the end of the range, Ω = {w1:g}"
             break
@@ -421,28 +578,91 @@ def continue_orbit(
     return branches
 
 
-def _refine(system, period, za, zb, kind, tol, solver, n) -> BifurcationPoint:
-    """Bisection on the test function along the secant between two corrected branch points,
-    each trial point corrected back onto the branch at fixed Ω."""
+def _grazed(events: tuple, counts: tuple, loss_speed: float | None) -> bool:
+    """Past a grazing: the impact sequence `counts` differs from the branch's `events`, or a
+    contact loss has |δ̇| → 0 (the orbit touches the flank tangentially)."""
+    return tuple(counts) != events or (loss_speed is not None and loss_speed < 1e-6)
 
-    def at(s):
-        w = za[-1] + s * (zb[-1] - za[-1])
-        guess = za[:-1] + s * (zb[:-1] - za[:-1])
-        orb = periodic_orbit(system, w, period, guess, solver=solver)
-        return orb, _test_functions(orb.multipliers)[kind]
 
-    lo, hi = 0.0, 1.0
-    f_lo = _test_functions(periodic_orbit(system, za[-1], period, za[:-1], solver=solver).multipliers)[kind]
-    orb = None
-    while abs((hi - lo) * (zb[-1] - za[-1])) > tol:
+def _bisect(za, zb, span, tol, same_side_as_a):
+    """Bisection along the secant between two branch points for the change of
+    `same_side_as_a(z)` → (True on za's side / False / None: undecided, what it found) at the
+    secant point z: the final bracket [s_lo, s_hi] (s = 0 at za, 1 at zb), narrowed until
+    (s_hi − s_lo)·`span` ≤ tol or a trial point is undecided, and what was last found on za's
+    side (None if nothing)."""
+    lo, hi, last = 0.0, 1.0, None
+    while (hi - lo) * span > tol:
         mid = 0.5 * (lo + hi)
-        orb, f_mid = at(mid)
-        if np.sign(f_mid) == np.sign(f_lo):
-            lo, f_lo = mid, f_mid
+        side, found = same_side_as_a(za + mid * (zb - za))
+        if side is None:
+            break
+        if side:
+            lo, last = mid, found
         else:
             hi = mid
-    orb, _ = at(0.5 * (lo + hi))
-    return BifurcationPoint(kind, orb.omega, orb.state, orb.multipliers)
+    return lo, hi, last
+
+
+def _branch_point(system, period, z, normal, solver):
+    """(Ω, state, multipliers) of the branch point from the trial point z: shot at the Ω of z
+    (`normal` None: where the branch is a graph over Ω), else corrected on the hyperplane
+    through z normal to `normal` (at a fold, where an Ω of the secant has two orbits or none)."""
+    if normal is None:
+        orb = periodic_orbit(system, z[-1], period, z[:-1], solver=solver)
+        return orb.omega, orb.state, orb.multipliers
+    corrected = _correct(system, period, z, normal, solver)
+    if corrected is None:
+        raise RuntimeError(f"no orbit on the branch near Ω = {z[-1]:.8f} (fold refinement)")
+    zc, m, _ = corrected
+    return float(zc[-1]), zc[:-1], _sorted_multipliers(m)
+
+
+def _refine(system, period, za, zb, kind, tol, solver) -> BifurcationPoint:
+    """Bisection on the test function along the secant between two corrected branch points,
+    each trial point brought back onto the branch: at fixed Ω, or for a fold across the secant
+    (the branch turns in Ω there), bisecting its arclength: |ΔΩ| ≤ |Δz| bounds the tolerance."""
+    fold = kind == "fold"
+    normal = (zb - za) / np.linalg.norm(zb - za) if fold else None
+    span = float(np.linalg.norm(zb - za)) if fold else abs(zb[-1] - za[-1])
+    f_a = _test_functions(_branch_point(system, period, za, normal, solver)[2])[kind]
+
+    def same_side(z):
+        found = _branch_point(system, period, z, normal, solver)
+        return np.sign(_test_functions(found[2])[kind]) == np.sign(f_a), found
+
+    lo, hi, _ = _bisect(za, zb, span, tol, same_side)
+    omega, state, mu = _branch_point(system, period, za + 0.5 * (lo + hi) * (zb - za), normal, solver)
+    return BifurcationPoint(kind, omega, state, mu, tolerance=0.5 * (hi - lo) * span)
+
+
+def _refine_grazing(
+    system, period, za, zb, events, after, tol, solver
+) -> tuple[BifurcationPoint, PeriodicOrbit]:
+    """The grazing between za (impact sequence `events`) and zb (past it, sequence `after`) by
+    bisection on "not grazed yet", each trial orbit shot at fixed Ω: the grazing lies in the
+    final bracket, reported as its middle ± half its width (wider than `tol` when shooting
+    fails right next to it), and the last orbit before it (the point's state and multipliers)."""
+
+    def same_side(z):
+        try:
+            orb = periodic_orbit(system, z[-1], period, z[:-1], solver=solver)
+        except RuntimeError:  # no orbit next to the grazing: keep the bracket reached
+            return None, None
+        return not _grazed(events, tuple(orb.impacts.values()), orb.min_loss_speed), orb
+
+    lo, hi, before = _bisect(za, zb, abs(zb[-1] - za[-1]), tol, same_side)
+    if before is None:
+        before = periodic_orbit(system, za[-1], period, za[:-1], solver=solver)
+    w_lo, w_hi = (za[-1] + s * (zb[-1] - za[-1]) for s in (lo, hi))
+    point = BifurcationPoint(
+        "grazing",
+        float(0.5 * (w_lo + w_hi)),
+        before.state,
+        before.multipliers,
+        f"impact sequence {events} → {after}",
+        tolerance=0.5 * abs(w_hi - w_lo),
+    )
+    return point, before
 
 
 def _switch_branch(system, pt, period, w1, step, max_points, tol, solver) -> list[Branch]:
