@@ -279,10 +279,11 @@ def test_inconsistent_stiffness_data_refused(paper):
 
 
 def test_forced_failure_reports_time_state_and_kind(paper):
-    message = r"integration failed \(step_budget\) at t = .*state = \["
+    message = r"integration failed \(step_budget\) at t = .*; largest state component .* \(index \d of 6\)$"
     with pytest.raises(gd.IntegrationError, match=message) as e:
         gd.simulate(paper, omega=0.97, transient=10, periods=10, max_steps_per_period=20)
     assert e.value.kind == "step_budget"
+    assert len(str(e.value)) < 200  # the largest component, not the whole state, in one line
 
 
 def test_sampled_delta_is_the_state_minus_te_everywhere(paper):

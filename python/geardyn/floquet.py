@@ -33,6 +33,18 @@ def _check_system(system):
         raise TypeError(f"system must be a GearBearingSystem, got {type(system).__name__}")
 
 
+def check_shootable(system):
+    """Shooting solves x = Pⁿ(x) on the whole state: the 4dof form's rigid-body rotation (s1, s2
+    shifted together) drifts while δ(t) repeats, so it has no such fixed point (and a neutral
+    multiplier 1 that says nothing about stability)."""
+    _check_system(system)
+    if system.form == "4dof":
+        raise ValueError(
+            'system.form = "4dof": periodic orbits and Floquet multipliers need the rigid-body rotation '
+            'removed; use system.form = "3dof" (the same δ(t))'
+        )
+
+
 def _check_omega(omega):
     return check_omega(float(omega) if isinstance(omega, np.floating) else omega)
 
@@ -140,7 +152,7 @@ def periodic_orbit(
     bifurcation dataset point via `orbit_guess(ds, omega)`. Raises RuntimeError when Newton
     does not converge.
     """
-    _check_system(system)
+    check_shootable(system)
     omega = _check_omega(omega)
     if isinstance(period, bool) or not isinstance(period, int) or not 1 <= period <= 256:
         raise ValueError(f"period must be an integer in [1, 256], got {period!r}")
@@ -311,7 +323,7 @@ def continue_orbit(
     `switch_period_doubling`, continues the doubled branch from each period-doubling point.
     Returns the branches computed (the first is the one asked for).
     """
-    _check_system(system)
+    check_shootable(system)
     w0, w1 = (_check_omega(w) for w in omega_range)
     if w0 == w1:
         raise ValueError(f"the range of Ω is empty: from {w0:g} to {w1:g} (give two different ends)")

@@ -194,8 +194,11 @@ def distinct_points(values: np.ndarray, rel_tol: float = 1e-5) -> int:
 def motion_summary(ds) -> dict:
     """What a response is: its motion class, whether its record was settled (and if not, why),
     the Lyapunov exponent that classified it, over how many periods after which transient."""
+    from geardyn.simulate import motion_headline
+
     a = ds.attrs
     return {
+        "motion_headline": motion_headline(a["motion"], a["settled"]),
         "motion": a["motion"],
         "settled": a["settled"],
         "settled_note": a["settled_note"],
@@ -208,7 +211,8 @@ def motion_summary(ds) -> dict:
 def motion_lines(s: dict) -> list[str]:
     """Console lines of `motion_summary`: the class, and a warning when not settled."""
     lam = s["lyapunov_per_period"]
-    lines = [f"motion               {s['motion']}" + (f" (λ1 = {lam:.4f} per mesh period)" if lam else "")]
+    exponent = f" (λ1 = {lam:.4f} per mesh period)" if lam else ""
+    lines = [f"motion               {s['motion_headline']}{exponent}"]
     if s["settled"] == "not settled":
         lines.append(
             f"NOT SETTLED after a transient of {s['transient']} periods: {s['settled_note']}; the numbers "
@@ -482,11 +486,12 @@ def orbit(config: dict, out: Path, omega: float, period: int = 1, stiffness: str
     that repeats after fewer periods than asked is reported with its minimal period (and a
     warning): its multipliers over `period` periods would be powers of the true ones."""
     from geardyn import plots
-    from geardyn.floquet import minimal_period, periodic_orbit
+    from geardyn.floquet import check_shootable, minimal_period, periodic_orbit
     from geardyn.simulate import simulate
 
     out = Path(out)
     system = system_of(config, stiffness)
+    check_shootable(system)  # before the guess's transient
     orb = periodic_orbit(system, omega, period, _guess(system, omega, period))
     warnings = []
     minimal = minimal_period(system, orb)
@@ -523,12 +528,13 @@ def continuation(
 ) -> dict:
     """Continuation from Ω_start to Ω_end: branches, bifurcation points, figures over a sweep."""
     from geardyn import plots
-    from geardyn.floquet import continue_orbit
+    from geardyn.floquet import check_shootable, continue_orbit
     from geardyn.sweep import bifurcation as sweep
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     system = system_of(config, stiffness)
+    check_shootable(system)  # before the guess's transient, and before --out is made
+    out.mkdir(parents=True, exist_ok=True)
     branches = continue_orbit(
         system,
         (omega_start, omega_end),

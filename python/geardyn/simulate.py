@@ -67,9 +67,20 @@ def initial_state_of(system: GearBearingSystem, initial_state) -> np.ndarray:
 
 
 def section_rows(raw: dict) -> np.ndarray:
-    """The stroboscopic section of a core run as the core classifies it: rows of δ, δ', state."""
-    lead = raw["strobe_obs"][:, : OBSERVABLES.index("ddelta") + 1]
-    return np.hstack([lead, raw["strobe_state"]])
+    """The stroboscopic section of a core run as the core classifies it: rows of δ, δ' and the
+    form's reduced state (the 4dof form without its neutral rigid-body rotation: the 3dof state)."""
+    return raw["section"]
+
+
+def motion_headline(motion: str, settled: str) -> str:
+    """What a record shows, in one phrase: its class when settled, else that it is not settled
+    and the latest class (the core reads the class from the record's second half when the two
+    halves disagree), or the class with its settledness unknown."""
+    if settled == "not settled":
+        return f"not settled (latest: {motion})"
+    if settled == "unknown":
+        return f"{motion} (settledness unknown)"
+    return motion
 
 
 def assess(system: GearBearingSystem, omega: float, raw: dict, run: Run, lyapunov_periods: int) -> dict:
@@ -78,16 +89,19 @@ def assess(system: GearBearingSystem, omega: float, raw: dict, run: Run, lyapuno
     from geardyn import _core
 
     rows, batches = section_rows(raw), raw["batches"]
-    classify = Classify.for_rtol(run.solver.rtol)
-    code, line_fraction, settled, note = _core.assess(rows, batches, None, classify)
+    classify = Classify.for_rtol(run.solver.rtol, system.decay_rate)
+    record = {"omega": omega, "transient": run.transient}
+    code, line_fraction, settled, note = _core.assess(rows, batches, None, classify, **record)
     lyapunov = None
     if code < 0 and lyapunov_periods > 0:
         lyap_run = Run(solver=run.solver, periods=1)
         start = run.transient + run.periods
         lyapunov = system.core.largest_lyapunov(omega, raw["final_state"], start, lyapunov_periods, lyap_run)
-        code, line_fraction, settled, note = _core.assess(rows, batches, lyapunov, classify)
+        code, line_fraction, settled, note = _core.assess(rows, batches, lyapunov, classify, **record)
+    motion = motion_name(code, section_unit(raw["strobe_every"], system.revolution_period))
     return {
-        "motion": motion_name(code, section_unit(raw["strobe_every"], system.revolution_period)),
+        "motion": motion,
+        "motion_headline": motion_headline(motion, SETTLED_NAMES[settled]),
         "motion_code": int(code),
         "line_fraction": float(line_fraction),
         "lyapunov": lyapunov,
@@ -136,8 +150,9 @@ def simulate(
 
     Returns an xarray.Dataset: time histories on `samples_per_period` uniform samples per
     mesh period, the contact-event log, the stroboscopic points, ratios and counts in attrs,
-    and what the motion is: `motion` (P-n, quasi-periodic, chaotic, aperiodic), `settled`
-    ("settled", "not settled" with `settled_note` saying why, or "unknown").
+    and what the motion is: `motion` (P-n, quasi-periodic, chaotic, aperiodic; the second half's
+    class when the halves of the record disagree), `settled` ("settled", "not settled" with
+    `settled_note` saying why, or "unknown") and `motion_headline`, both in one phrase.
     """
     from geardyn.io import provenance
 

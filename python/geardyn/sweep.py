@@ -181,8 +181,11 @@ def bifurcation(
     )
     core_options = _core.Sweep(
         run=run,
+        # one set of options for every point: the slowest of the systems' decays (the strictest)
         classify=_core.Classify(
-            period_tol=_core.Classify.for_rtol(run.solver.rtol).period_tol, max_period=int(max_period)
+            period_tol=_core.Classify.for_rtol(run.solver.rtol).period_tol,
+            max_period=int(max_period),
+            decay_rate=min({id(s): s for s in systems}.values(), key=lambda s: s.decay_rate).decay_rate,
         ),
         section=section,
         continuation=bool(continuation),

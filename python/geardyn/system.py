@@ -399,6 +399,24 @@ class GearBearingSystem(BaseModel):
     def omega_from_rpm(self, rpm) -> np.ndarray:
         return np.asarray(rpm) * 2 * math.pi * self.pair.pinion.z / (60.0 * self.natural_frequency)
 
+    @cached_property
+    def decay_rate(self) -> float:
+        """The slowest modal decay rate per unit τ = ω_n t: −Re of the least-damped eigenvalue of
+        the system linearised in drive-side contact at the mean stiffness, without friction (the
+        3dof state for the bearing forms: the 4dof one adds only the neutral rigid rotation). How
+        long a transient lasts in natural time, which settledness checks (geardyn.simulate)."""
+        d = self.dimensionless()
+        kappa, c = self.model_mean / self.mean_stiffness, d["mesh_damping"]
+        if self.form == "torsional":
+            a = np.array([[0.0, 1.0], [-kappa, -c]])
+        else:
+            # y1'' = −c1 y1' − k1 y1 − m1 f, y2'' = … + m2 f, x'' = −f; f = κ δ + c δ', δ = y1 − y2 + x
+            force_on, delta_of = np.array([d["mass_ratio"][0], -d["mass_ratio"][1], 1.0]), [1.0, -1.0, 1.0]
+            stiff = np.diag([*d["bearing_stiffness"], 0.0]) + kappa * np.outer(force_on, delta_of)
+            damp = np.diag([*d["bearing_damping"], 0.0]) + c * np.outer(force_on, delta_of)
+            a = np.block([[np.zeros((3, 3)), np.eye(3)], [-stiff, -damp]])
+        return float(-np.linalg.eigvals(a).real.max())
+
     def dimensionless(self) -> dict[str, Any]:
         """The parameters the core integrates (crates/geardyn-core/src/model/mod.rs, Params)."""
         me, wn, kbar, bc = (

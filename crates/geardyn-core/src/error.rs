@@ -81,14 +81,14 @@ impl fmt::Display for Error {
         match self {
             Error::InvalidInput { field, message } => write!(f, "invalid {field}: {message}"),
             Error::Integration { kind, message, time, state } => {
-                write!(f, "integration failed ({}) at t = {time:.12e}: {message}; state = [", kind.name())?;
-                for (i, v) in state.iter().enumerate() {
-                    if i > 0 {
-                        write!(f, ", ")?;
-                    }
-                    write!(f, "{v:.6e}")?;
+                write!(f, "integration failed ({}) at t = {time:.6e}: {message}", kind.name())?;
+                // the largest component says what ran away; the whole state (kept in the
+                // error) would make a line of a thousand characters
+                let largest = state.iter().enumerate().max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()));
+                if let Some((i, v)) = largest {
+                    write!(f, "; largest state component {v:.3e} (index {i} of {})", state.len())?;
                 }
-                write!(f, "]")
+                Ok(())
             }
             Error::Interrupted => write!(f, "interrupted"),
             Error::OutOfMemory { what, bytes } => {

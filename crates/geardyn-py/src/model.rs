@@ -6,6 +6,7 @@ use crate::convert::{check_keys, f64_of, item, opt_dict, pair_of, str_of, vec_of
 use crate::options::{Form, Run};
 use crate::to_py;
 use geardyn_core::analysis::lyapunov::{largest, largest_two_trajectory, spectrum};
+use geardyn_core::analysis::sweep::{classified_rows, SECTION_LEAD};
 use geardyn_core::mesh::{
     Chebyshev, ConstantStiffness, FourierStiffness, FrictionGeometry, Mesh, MeshPiecesStiffness, PairPiece,
     PairStiffness, PiecewiseStiffness, RectangularStiffness, RevolutionExcitation, Stiffness, Teeth,
@@ -342,7 +343,8 @@ impl PyModel {
         self.system.mesh.period()
     }
 
-    /// Integrate from `initial_state` as `run` says; returns a dict of arrays (geardyn.simulate).
+    /// Integrate from `initial_state` as `run` says; returns a dict of arrays (geardyn.simulate),
+    /// with "section": the stroboscopic rows classification reads.
     /// With `tangent`, the state carries the tangent flow Φ (from the identity or
     /// `tangent_initial`, column-major) and the final state is [y, Φ].
     #[pyo3(signature = (omega, initial_state, run, *, tangent = false, tangent_initial = None))]
@@ -369,14 +371,24 @@ impl PyModel {
                             tangent_initial.as_deref(),
                             &opts,
                         )
+                        .map(|out| (out, None))
                     } else {
-                        run_form::<$n, $f>(sys, omega, &initial_state, &opts)
+                        run_form::<$n, $f>(sys, omega, &initial_state, &opts).map(|out| {
+                            let rows = classified_rows::<$n, $f>(&out.strobe_obs, &out.strobe_state);
+                            (out, Some((rows, SECTION_LEAD + <$f as CoreForm<$n>>::REDUCED)))
+                        })
                     }
                 };
             }
             dispatch!(self.form, go)
         })?;
-        output_dict(py, out, t0.elapsed().as_secs_f64())
+        let d = output_dict(py, out.0, t0.elapsed().as_secs_f64())?;
+        // the rows classification reads (δ, δ', the form's reduced coordinates); tangent runs: None
+        match out.1 {
+            Some((rows, width)) => d.set_item("section", array2(py, rows, width)?)?,
+            None => d.set_item("section", py.None())?,
+        }
+        Ok(d)
     }
 
     /// Lyapunov spectrum (per mesh period) by the tangent flow with saltation, after `burn_in`

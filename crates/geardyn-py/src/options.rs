@@ -310,21 +310,26 @@ impl Classify {
     /// period_tol: relative tolerance of the repetition test (default: from rtol, see
     /// `for_rtol`); max_period: longest period n looked for; lyapunov_threshold: largest
     /// exponent per mesh period above which aperiodic motion is chaotic (within ± of which it
-    /// is quasi-periodic).
+    /// is quasi-periodic); decay_rate: the system's slowest modal decay rate per unit ω_n t
+    /// (`GearBearingSystem.decay_rate`; 0: unknown, no settledness checks in natural time).
     #[new]
     #[pyo3(signature = (*, period_tol = ClassifyOptions::default().tol,
                         max_period = ClassifyOptions::default().max_period,
-                        lyapunov_threshold = ClassifyOptions::default().lyapunov_threshold))]
-    fn new(period_tol: f64, max_period: u32, lyapunov_threshold: f64) -> PyResult<Self> {
-        let inner = ClassifyOptions { tol: period_tol, max_period, lyapunov_threshold };
+                        lyapunov_threshold = ClassifyOptions::default().lyapunov_threshold,
+                        decay_rate = ClassifyOptions::default().decay_rate))]
+    fn new(period_tol: f64, max_period: u32, lyapunov_threshold: f64, decay_rate: f64) -> PyResult<Self> {
+        let inner = ClassifyOptions { tol: period_tol, max_period, lyapunov_threshold, decay_rate };
         inner.validate().map_err(to_py)?;
         Ok(Self { inner })
     }
 
     /// The classification tolerances that go with an integration tolerance rtol.
     #[staticmethod]
-    fn for_rtol(rtol: f64) -> Self {
-        Self { inner: ClassifyOptions::for_rtol(rtol) }
+    #[pyo3(signature = (rtol, decay_rate = ClassifyOptions::default().decay_rate))]
+    fn for_rtol(rtol: f64, decay_rate: f64) -> PyResult<Self> {
+        let inner = ClassifyOptions { decay_rate, ..ClassifyOptions::for_rtol(rtol) };
+        inner.validate().map_err(to_py)?;
+        Ok(Self { inner })
     }
 
     #[getter]
@@ -339,12 +344,17 @@ impl Classify {
     fn lyapunov_threshold(&self) -> f64 {
         self.inner.lyapunov_threshold
     }
+    #[getter]
+    fn decay_rate(&self) -> f64 {
+        self.inner.decay_rate
+    }
 
     fn as_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         d.set_item("period_tol", self.inner.tol)?;
         d.set_item("max_period", self.inner.max_period)?;
         d.set_item("lyapunov_threshold", self.inner.lyapunov_threshold)?;
+        d.set_item("decay_rate", self.inner.decay_rate)?;
         Ok(d)
     }
 

@@ -4,8 +4,7 @@ use crate::call::interruptible;
 use crate::model::{dispatch, state_of, PyModel};
 use crate::options::{Classify, Form, Sweep};
 use crate::to_py;
-use geardyn_core::analysis::classify::classify as classify_points;
-use geardyn_core::analysis::settle::settledness;
+use geardyn_core::analysis::settle::{assess as assess_record, Record};
 use geardyn_core::analysis::sweep::{
     speculative, sweep, Line, Speculated, Starts, SweepOptions, SweepValue, SECTION_LEAD,
 };
@@ -252,13 +251,17 @@ pub fn speculative_points<'py>(
 /// Classify and check the settledness of a record: its section rows (points × columns), its
 /// batches (rows of BATCH_COLUMNS), and the largest Lyapunov exponent when estimated.
 /// Returns (motion code, line fraction, settled code, note).
+/// omega and transient (mesh periods before the record): the checks in natural time against
+/// the classify options' decay rate (none without omega).
 #[pyfunction]
-#[pyo3(signature = (points, batches, lyapunov = None, classify = None))]
+#[pyo3(signature = (points, batches, lyapunov = None, classify = None, *, omega = None, transient = 0))]
 pub fn assess(
     points: PyReadonlyArray2<'_, f64>,
     batches: PyReadonlyArray2<'_, f64>,
     lyapunov: Option<f64>,
     classify: Option<Classify>,
+    omega: Option<f64>,
+    transient: u64,
 ) -> PyResult<(i32, f64, i8, String)> {
     let opts = classify.map(|c| c.inner).unwrap_or_default();
     let a = points.as_array();
@@ -266,7 +269,7 @@ pub fn assess(
     let flat: Vec<f64> = a.iter().copied().collect();
     let batches = batches_from(&batches)?;
     let lyapunov = lyapunov.filter(|l| l.is_finite());
-    let (motion, lf) = classify_points(&flat, dim, lyapunov, &opts);
-    let settled = settledness(&flat, dim, &batches, lyapunov, &opts);
+    let record = omega.map(|w| Record { period: std::f64::consts::TAU / w, transient });
+    let (motion, lf, settled) = assess_record(&flat, dim, &batches, lyapunov, &opts, record);
     Ok((motion.code(), lf, settled.code(), settled.note().to_string()))
 }

@@ -50,11 +50,15 @@ pub struct ClassifyOptions {
     /// Lyapunov exponent (per mesh period) above which aperiodic motion is chaotic (and
     /// within ± which it is quasi-periodic).
     pub lyapunov_threshold: f64,
+    /// The system's slowest modal decay rate per unit τ (−Re of the least-damped eigenvalue of
+    /// the linearised system): how long a transient takes to die out, in natural time, however
+    /// many mesh periods that is (see `settle::assess`). 0: unknown, no such check.
+    pub decay_rate: f64,
 }
 
 impl Default for ClassifyOptions {
     fn default() -> Self {
-        Self { max_period: 64, tol: 1e-5, lyapunov_threshold: 5e-3 }
+        Self { max_period: 64, tol: 1e-5, lyapunov_threshold: 5e-3, decay_rate: 0.0 }
     }
 }
 
@@ -76,6 +80,7 @@ impl ClassifyOptions {
             ));
         }
         require_positive("lyapunov_threshold", self.lyapunov_threshold)?;
+        crate::error::require_nonnegative("decay_rate", self.decay_rate)?;
         Ok(())
     }
 }

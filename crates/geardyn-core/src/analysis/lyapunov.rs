@@ -33,7 +33,8 @@ fn one_period(sim: &Options, n: u64) -> Options {
 }
 
 /// λ1 per mesh period (natural log) over `periods` periods from `y0`, separation renormalised
-/// to `d0` (Euclidean, dimensionless state) after every period.
+/// to `d0` (Euclidean, dimensionless state, off the neutral directions as in [`largest`]) after
+/// every period.
 pub fn largest_two_trajectory<const N: usize, F: Form<N>>(
     system: &System,
     omega: f64,
@@ -59,15 +60,16 @@ where
         let opts = one_period(sim, start_period + n);
         let ya = simulate(&mut ma, &y, &opts)?.final_state;
         let zb = simulate(&mut mb, &z, &opts)?.final_state;
-        let mut d2 = 0.0;
+        let mut sep = [0.0; N];
         for i in 0..N {
             y[i] = ya[i];
-            d2 += (zb[i] - ya[i]).powi(2);
+            sep[i] = zb[i] - ya[i];
         }
-        let d = d2.sqrt().max(1e-300);
+        F::remove_neutral(&mut sep);
+        let d = sep.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-300);
         sum += (d / d0).ln();
         for i in 0..N {
-            z[i] = y[i] + (zb[i] - y[i]) * (d0 / d);
+            z[i] = y[i] + sep[i] * (d0 / d);
         }
     }
     Ok(sum / periods as f64)
@@ -130,6 +132,9 @@ where
 /// `periods` periods from `y0` (period index `start_period`) after a burn-in of a quarter as
 /// many. In exact arithmetic this is the first column of [`spectrum`]'s QR iteration (which never
 /// orthogonalises it against the others), at about a fifth of the cost for the 3-DOF form.
+/// The vector is projected off the form's neutral rigid-body directions at every renormalisation
+/// (`Form::remove_neutral`): the exponent of the 4-DOF form is that of its reduced (3-DOF)
+/// coordinates, not the 0 of the rigid rotation it also carries.
 pub fn largest<const N: usize, const K: usize, F: Form<N>>(
     system: &System,
     omega: f64,
@@ -153,9 +158,11 @@ where
     for n in 0..burn_in + periods {
         let out = simulate(&mut model, &z, &one_period(sim, start_period + n))?;
         z.copy_from_slice(&out.final_state);
-        let norm = z[N..].iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-300);
-        for v in &mut z[N..] {
-            *v /= norm;
+        let mut v: [f64; N] = z[N..2 * N].try_into().expect("one tangent vector");
+        F::remove_neutral(&mut v);
+        let norm = v.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-300);
+        for (zi, vi) in z[N..].iter_mut().zip(v) {
+            *zi = vi / norm;
         }
         if n >= burn_in {
             sum += norm.ln();

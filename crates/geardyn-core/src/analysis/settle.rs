@@ -14,12 +14,27 @@
 //!   so a chaotic transient that ends inside the record is caught even when it is short.
 //!
 //! A record of fewer than [`MIN_ROWS`] section points is not checked ("unknown").
+//!
+//! [`assess`] adds what the mesh periods alone cannot see, in natural time (τ = ω_n t), from the
+//! system's slowest modal decay rate r (`ClassifyOptions::decay_rate`): at a high Ω a mesh
+//! period is a small fraction of the natural period, and a transient can span thousands of them.
+//! * the transient must last [`DECAY_TIMES`] decay times 1/r of the slowest mode (a record
+//!   shorter than that shows a slow decay as stationary: its halves agree however far off);
+//! * an aperiodic section whose largest exponent is a decay faster than r/2 (per τ) is still
+//!   converging, even when that is within the quasi-periodic band per mesh period;
+//! * when the halves of the record disagree on the class, the class is the second half's (the
+//!   latest), never the first half's transient.
 
-use super::classify::{detect_period, section_scale, ClassifyOptions};
+use super::classify::{classify, detect_period, section_scale, ClassifyOptions, Motion};
 use crate::model::simulate::Batch;
+use std::f64::consts::TAU;
 
 /// Section points below which settledness is not assessed.
 pub const MIN_ROWS: usize = 8;
+
+/// Decay times of the slowest mode a transient must last (e⁻³: 5 % of a disturbance is left;
+/// the period test then sees whether the rest died out).
+pub const DECAY_TIMES: f64 = 3.0;
 
 /// Floors of the statistics test: disengagement ratio, back-side ratio, impacts per period.
 const FLOORS: [f64; 3] = [0.01, 0.01, 0.02];
@@ -106,6 +121,76 @@ pub fn settledness(
     }
 }
 
+/// How the record was made: the mesh period (τ) and the mesh periods integrated before it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Record {
+    pub period: f64,
+    pub transient: u64,
+}
+
+/// Class, line fraction of the section and settledness of a record (module docs); `record`:
+/// None when unknown (no checks in natural time).
+pub fn assess(
+    points: &[f64],
+    dim: usize,
+    batches: &[Batch],
+    lyapunov: Option<f64>,
+    opts: &ClassifyOptions,
+    record: Option<Record>,
+) -> (Motion, f64, Settled) {
+    let mut settled = settledness(points, dim, batches, lyapunov, opts);
+    let (mut motion, line_fraction) = classify(latest(points, dim, opts), dim, lyapunov, opts);
+    let (Some(record), true) = (record, opts.decay_rate > 0.0) else {
+        return (motion, line_fraction, settled);
+    };
+    let rate = opts.decay_rate;
+    // a decay faster than r/2 per τ, inside the ± band of quasi-periodic motion per mesh period
+    let decay = -lyapunov.unwrap_or(0.0) / record.period;
+    if motion == Motion::QuasiPeriodic && decay > 0.5 * rate {
+        motion = Motion::Aperiodic;
+        settled = Settled::No(format!(
+            "aperiodic section with largest Lyapunov exponent {:.3e} per mesh period, a decay of \
+             {decay:.3} per unit ω_n t (the slowest mode decays at {rate:.3}): still converging",
+            lyapunov.unwrap_or(0.0)
+        ));
+    }
+    let needed = DECAY_TIMES / rate;
+    let done = record.transient as f64 * record.period;
+    if done < needed {
+        let short = format!(
+            "the transient of {} mesh periods lasts {:.2} natural periods, less than the {:.1} of \
+             {DECAY_TIMES} decay times of the slowest mode (decay rate {rate:.3} ω_n): \
+             --transient {} or more",
+            record.transient,
+            done / TAU,
+            needed / TAU,
+            (needed / record.period).ceil() as u64
+        );
+        settled = match settled {
+            Settled::Yes => Settled::No(short),
+            Settled::No(why) => Settled::No(format!("{why}; {short}")),
+            unknown => unknown,
+        };
+    }
+    (motion, line_fraction, settled)
+}
+
+/// The part of the record its class is read from: all of it, or only the second half when the
+/// halves' periods differ (the first is a transient).
+fn latest<'a>(points: &'a [f64], dim: usize, opts: &ClassifyOptions) -> &'a [f64] {
+    let rows = points.len().checked_div(dim).unwrap_or(0);
+    if rows < MIN_ROWS {
+        return points;
+    }
+    let (first, second) = points.split_at(rows / 2 * dim);
+    let period = |h: &[f64]| detect_period(h, dim, opts.max_period, opts.tol);
+    if period(first) == period(second) {
+        points
+    } else {
+        second
+    }
+}
+
 /// The first half's batches within the spread of the second half's (module docs).
 fn statistics_agree(batches: &[Batch]) -> Settled {
     let half = batches.len() / 2;
@@ -163,6 +248,43 @@ mod tests {
         p.extend(orbit(2, 20, 0.5));
         assert!(matches!(settledness(&p, 2, &[], None, &o), Settled::No(m) if m.contains("different")));
         assert_eq!(settledness(&orbit(1, 6, 0.0), 2, &[], None, &o).code(), -1);
+    }
+
+    #[test]
+    fn assess_reads_the_latest_half_and_checks_natural_time() {
+        let o = ClassifyOptions::default();
+        // P-4 decaying into P-2: the class is the second half's, and the record not settled
+        let mut p: Vec<f64> = orbit(4, 20, 0.0);
+        p.extend(orbit(2, 20, 0.0));
+        let (m, _, s) = assess(&p, 2, &[], None, &o, None);
+        assert_eq!(m, Motion::Periodic(2));
+        assert!(matches!(&s, Settled::No(m) if m.contains("P-4 in the first half")), "{s:?}");
+        // a settled P-2 after a transient of 100 periods of τ = 0.1 (10 τ): enough for a decay
+        // rate of 1 (3 τ), not for 0.1 (30 τ, 300 periods)
+        let record = Some(Record { period: 0.1, transient: 100 });
+        let fast = ClassifyOptions { decay_rate: 1.0, ..o };
+        assert_eq!(assess(&orbit(2, 40, 0.0), 2, &[], None, &fast, record).2, Settled::Yes);
+        let slow = ClassifyOptions { decay_rate: 0.1, ..o };
+        let s = assess(&orbit(2, 40, 0.0), 2, &[], None, &slow, record).2;
+        assert!(matches!(&s, Settled::No(m) if m.contains("--transient 300 or more")), "{s:?}");
+        // an exponent inside the quasi-periodic band per period (−4e-3 > −5e-3) that is a decay of
+        // 0.04 per τ, faster than half the slowest mode's 0.05: converging, not quasi-periodic
+        let mut x = 0.3f64;
+        let chaos: Vec<f64> = (0..64)
+            .flat_map(|_| {
+                x = 3.9 * x * (1.0 - x);
+                [x, 0.0]
+            })
+            .collect();
+        let rate = ClassifyOptions { decay_rate: 0.05, ..o };
+        let long = Some(Record { period: 0.1, transient: 1000 });
+        let (m, _, s) = assess(&chaos, 2, &[], Some(-4e-3), &rate, long);
+        assert_eq!(m, Motion::Aperiodic);
+        assert!(matches!(&s, Settled::No(m) if m.contains("still converging")), "{s:?}");
+        // the same exponent over a mesh period of 10 τ is a slow decay: quasi-periodic, settled
+        let (m, _, s) =
+            assess(&chaos, 2, &[], Some(-4e-3), &rate, Some(Record { period: 10.0, transient: 100 }));
+        assert_eq!((m, s), (Motion::QuasiPeriodic, Settled::Yes));
     }
 
     #[test]

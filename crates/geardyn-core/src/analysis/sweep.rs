@@ -7,9 +7,9 @@
 //! that its first point is reached by continuation too. The chain layout depends only on the
 //! inputs, never on the thread count: results are bit-identical with any number of threads.
 
-use super::classify::{classify, ClassifyOptions, Motion};
+use super::classify::{ClassifyOptions, Motion};
 use super::lyapunov::largest;
-use super::settle::{settledness, Settled};
+use super::settle::{assess, Record, Settled};
 use crate::error::{Error, Result};
 use crate::model::simulate::{simulate, Batch, EventKind, Options, Signal, N_OBS};
 use crate::model::tangent::Tangent1;
@@ -71,6 +71,27 @@ impl SweepOptions {
 
 /// Section columns: δ, δ', then the state.
 pub const SECTION_LEAD: usize = 2;
+
+/// The section rows a record is classified on: δ, δ' and the form's reduced coordinates
+/// ([`Form::reduce`]) of each point, from its observables (rows of N_OBS) and states (rows of N).
+pub fn classified_rows<const N: usize, F: Form<N>>(obs: &[f64], states: &[f64]) -> Vec<f64> {
+    lead_rows::<N>(obs, states, SECTION_LEAD + F::REDUCED, F::reduce)
+}
+
+/// Rows of δ, δ' and what `push` appends for each state.
+fn lead_rows<const N: usize>(
+    obs: &[f64],
+    states: &[f64],
+    width: usize,
+    push: impl Fn(&[f64; N], &mut Vec<f64>),
+) -> Vec<f64> {
+    let mut rows = Vec::with_capacity(states.len() / N * width);
+    for (o, y) in obs.chunks_exact(N_OBS).zip(states.chunks_exact(N)) {
+        rows.extend_from_slice(&o[..SECTION_LEAD]);
+        push(y.try_into().expect("state rows of N"), &mut rows);
+    }
+    rows
+}
 
 /// The result at one point of the sweep.
 #[derive(Debug, Clone)]
@@ -141,6 +162,7 @@ struct Point {
     value: SweepValue,
     strobe: Vec<f64>,
     batches: Vec<Batch>,
+    record: Record,
 }
 
 impl Point {
@@ -149,12 +171,13 @@ impl Point {
     }
 
     /// Class and settledness from the stroboscopic rows, with the exponent when known.
-    fn assess<const N: usize>(&mut self, lyapunov: Option<f64>, opts: &ClassifyOptions) {
-        let width = SECTION_LEAD + N;
-        let (motion, line_fraction) = classify(&self.strobe, width, lyapunov, opts);
+    fn assess<const N: usize, F: Form<N>>(&mut self, lyapunov: Option<f64>, opts: &ClassifyOptions) {
+        let width = SECTION_LEAD + F::REDUCED;
+        let (motion, line_fraction, settled) =
+            assess(&self.strobe, width, &self.batches, lyapunov, opts, Some(self.record));
         self.value.motion = motion;
         self.value.line_fraction = line_fraction;
-        self.value.settled = settledness(&self.strobe, width, &self.batches, lyapunov, opts);
+        self.value.settled = settled;
     }
 }
 
@@ -177,14 +200,11 @@ where
     };
     let out = simulate(&mut model, y0, &sim)?;
     let width = SECTION_LEAD + N;
-    let strobe_rows = out.strobe_time.len();
-    let mut strobe = Vec::with_capacity(strobe_rows * width);
-    for r in 0..strobe_rows {
-        strobe.extend_from_slice(&out.strobe_obs[r * N_OBS..r * N_OBS + SECTION_LEAD]);
-        strobe.extend_from_slice(&out.strobe_state[r * N..(r + 1) * N]);
-    }
+    let strobe = classified_rows::<N, F>(&out.strobe_obs, &out.strobe_state);
     let section = match opts.section {
-        Section::Stroboscopic => strobe.clone(),
+        Section::Stroboscopic => {
+            lead_rows::<N>(&out.strobe_obs, &out.strobe_state, width, |y, rows| rows.extend_from_slice(y))
+        }
         Section::ContactLoss => {
             let mut rows = Vec::new();
             for (e, &kind) in out.event_kind.iter().enumerate() {
@@ -218,8 +238,9 @@ where
         error: None,
         failure: 0,
     };
-    let mut p = Point { value, strobe, batches: out.batches };
-    p.assess::<N>(None, &opts.classify);
+    let record = Record { period: model.period(), transient: opts.sim.transient };
+    let mut p = Point { value, strobe, batches: out.batches, record };
+    p.assess::<N, F>(None, &opts.classify);
     Ok(p)
 }
 
@@ -242,7 +263,7 @@ where
     let start = opts.sim.start_period + opts.sim.transient + opts.sim.periods;
     let lyapunov = largest::<N, M, F>(system, omega, &final_state, start, opts.lyapunov_periods, &opts.sim)?;
     p.value.lyapunov = lyapunov;
-    p.assess::<N>(Some(lyapunov), &opts.classify);
+    p.assess::<N, F>(Some(lyapunov), &opts.classify);
     Ok(())
 }
 

@@ -8,7 +8,9 @@
 //! * [`Torsional`] (N = 2): rigid bearings, x only — the single-DOF model of Kahraman & Singh;
 //! * [`Bearing3`] (N = 6): y1, y2, x — the paper's "three-DOF" model (rigid rotation removed);
 //! * [`Bearing4`] (N = 8): y1, y2, s1 = Rb1θ1, s2 = Rb2θ2 (nominal rotation removed), for
-//!   verification: δ(t) must equal the 3-DOF one.
+//!   verification: δ(t) must equal the 3-DOF one. It keeps the rigid-body rotation (a common
+//!   shift of s1 and s2, neutral): classification and Lyapunov exponents work on its reduced
+//!   coordinates ([`Form::reduce`], [`Form::remove_neutral`]), the 3-DOF state.
 
 #![allow(clippy::needless_range_loop)] // fixed-size state arrays indexed in step
 
@@ -191,6 +193,19 @@ pub trait Form<const N: usize>: Copy + Default + Send + Sync {
     /// `ddelta`: dδ/dτ there (the event function's rate along the old flow).
     #[inline]
     fn apply_saltation(_y: &mut [f64; N], _f_minus: &[f64; N], _f_plus: &[f64; N], _ddelta: f64) {}
+    /// How many coordinates [`Form::reduce`] gives.
+    const REDUCED: usize = N;
+    /// The coordinates the motion's period shows in, appended to `out`: the state, less the
+    /// neutral rigid-body rotation a form may keep (it drifts while δ(t) repeats, and does not
+    /// act back on the dynamics). Section points are classified on these.
+    fn reduce(y: &[f64; N], out: &mut Vec<f64>) {
+        out.extend_from_slice(y);
+    }
+    /// Projects a tangent vector (or the separation of two trajectories) along the neutral
+    /// rigid-body directions onto the others, so that a Lyapunov exponent measures only the
+    /// coordinates of [`Form::reduce`] (the neutral ones have exponent 0 whatever the motion).
+    #[inline]
+    fn remove_neutral(_v: &mut [f64; N]) {}
 }
 
 /// Powers at one instant (dimensionless, per m_e): d(energy)/dτ = load + te + parametric −
@@ -328,6 +343,19 @@ impl Form<8> for Bearing4 {
             * (p.arm_coef[0] / p.rot_coef[0] * c.arms.pinion * y[6]
                 - p.arm_coef[1] / p.rot_coef[1] * c.arms.gear * y[7]);
         (p.load * (y[6] - y[7]) + pre, diss, friction)
+    }
+    // δ and the accelerations depend on s1 − s2 only: a common shift of s1, s2 (or of their
+    // rates) is the rigid-body rotation, neutral. The reduced state is the 3-DOF one.
+    const REDUCED: usize = 6;
+    fn reduce(y: &[f64; 8], out: &mut Vec<f64>) {
+        out.extend_from_slice(&[y[0], y[1], y[2] - y[3], y[4], y[5], y[6] - y[7]]);
+    }
+    #[inline]
+    fn remove_neutral(v: &mut [f64; 8]) {
+        for (s1, s2) in [(2, 3), (6, 7)] {
+            v[s1] -= v[s2];
+            v[s2] = 0.0;
+        }
     }
 }
 
