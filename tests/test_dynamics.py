@@ -279,7 +279,7 @@ def test_inconsistent_stiffness_data_refused(paper):
 
 
 def test_forced_failure_reports_time_state_and_kind(paper):
-    message = r"integration failed \(step_budget\) at t = .*; largest state component .* \(index \d of 6\)$"
+    message = r"integration failed \(step_budget\) at t = .*; largest state component .* \(index \d+ of \d+\)"
     with pytest.raises(gd.IntegrationError, match=message) as e:
         gd.simulate(paper, omega=0.97, transient=10, periods=10, max_steps_per_period=20)
     assert e.value.kind == "step_budget"

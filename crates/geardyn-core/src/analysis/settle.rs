@@ -143,29 +143,13 @@ pub fn assess(
     let (Some(record), true) = (record, opts.decay_rate > 0.0) else {
         return (motion, line_fraction, settled);
     };
-    let rate = opts.decay_rate;
-    // a decay faster than r/2 per τ, inside the ± band of quasi-periodic motion per mesh period
-    let decay = -lyapunov.unwrap_or(0.0) / record.period;
-    if motion == Motion::QuasiPeriodic && decay > 0.5 * rate {
-        motion = Motion::Aperiodic;
-        settled = Settled::No(format!(
-            "aperiodic section with largest Lyapunov exponent {:.3e} per mesh period, a decay of \
-             {decay:.3} per unit ω_n t (the slowest mode decays at {rate:.3}): still converging",
-            lyapunov.unwrap_or(0.0)
-        ));
+    if motion == Motion::QuasiPeriodic {
+        if let Some(why) = converging(lyapunov.unwrap_or(0.0), opts.decay_rate, record.period) {
+            motion = Motion::Aperiodic;
+            settled = Settled::No(why);
+        }
     }
-    let needed = DECAY_TIMES / rate;
-    let done = record.transient as f64 * record.period;
-    if done < needed {
-        let short = format!(
-            "the transient of {} mesh periods lasts {:.2} natural periods, less than the {:.1} of \
-             {DECAY_TIMES} decay times of the slowest mode (decay rate {rate:.3} ω_n): \
-             --transient {} or more",
-            record.transient,
-            done / TAU,
-            needed / TAU,
-            (needed / record.period).ceil() as u64
-        );
+    if let Some(short) = short_transient(record, opts.decay_rate) {
         settled = match settled {
             Settled::Yes => Settled::No(short),
             Settled::No(why) => Settled::No(format!("{why}; {short}")),
@@ -173,6 +157,35 @@ pub fn assess(
         };
     }
     (motion, line_fraction, settled)
+}
+
+/// Why an exponent λ per mesh period (of `period` τ) inside the quasi-periodic band is a decay
+/// faster than half the slowest mode's `rate`, or None.
+fn converging(lyapunov: f64, rate: f64, period: f64) -> Option<String> {
+    let decay = -lyapunov / period;
+    (decay > 0.5 * rate).then(|| {
+        format!(
+            "aperiodic section with largest Lyapunov exponent {lyapunov:.3e} per mesh period, a decay \
+             of {decay:.3} per unit ω_n t (the slowest mode decays at {rate:.3}): still converging"
+        )
+    })
+}
+
+/// Why the transient was too short for the slowest mode to decay, with the one that is not, or None.
+fn short_transient(record: Record, rate: f64) -> Option<String> {
+    let needed = DECAY_TIMES / rate;
+    let done = record.transient as f64 * record.period;
+    (done < needed).then(|| {
+        format!(
+            "the transient of {} mesh periods lasts {:.2} natural periods, less than the {:.1} of \
+             {DECAY_TIMES} decay times of the slowest mode (decay rate {rate:.3} ω_n): \
+             --transient {} or more",
+            record.transient,
+            done / TAU,
+            needed / TAU,
+            (needed / record.period).ceil() as u64
+        )
+    })
 }
 
 /// The part of the record its class is read from: all of it, or only the second half when the
@@ -225,6 +238,17 @@ mod tests {
         (0..rows).flat_map(|k| [((k % n) as f64).sin() + 2.0 + offset, 1.0]).collect()
     }
 
+    /// A chaotic section: the logistic map at r = 3.9.
+    fn logistic(rows: usize) -> Vec<f64> {
+        let mut x = 0.3f64;
+        (0..rows)
+            .flat_map(|_| {
+                x = 3.9 * x * (1.0 - x);
+                [x, 0.0]
+            })
+            .collect()
+    }
+
     fn batch(sep: f64) -> Batch {
         Batch { periods: 10, mode_time: [10.0 - sep, sep, 0.0], event_counts: [5, 5, 0, 0] }
     }
@@ -259,23 +283,17 @@ mod tests {
         let (m, _, s) = assess(&p, 2, &[], None, &o, None);
         assert_eq!(m, Motion::Periodic(2));
         assert!(matches!(&s, Settled::No(m) if m.contains("P-4 in the first half")), "{s:?}");
-        // a settled P-2 after a transient of 100 periods of τ = 0.1 (10 τ): enough for a decay
-        // rate of 1 (3 τ), not for 0.1 (30 τ, 300 periods)
-        let record = Some(Record { period: 0.1, transient: 100 });
+        // a settled P-2 after a transient of 100 periods of τ = 0.125 (12.5 τ): enough for a
+        // decay rate of 1 (3 decay times: 3 τ), not for 0.125 (24 τ, 192 periods)
+        let record = Some(Record { period: 0.125, transient: 100 });
         let fast = ClassifyOptions { decay_rate: 1.0, ..o };
         assert_eq!(assess(&orbit(2, 40, 0.0), 2, &[], None, &fast, record).2, Settled::Yes);
-        let slow = ClassifyOptions { decay_rate: 0.1, ..o };
+        let slow = ClassifyOptions { decay_rate: 0.125, ..o };
         let s = assess(&orbit(2, 40, 0.0), 2, &[], None, &slow, record).2;
-        assert!(matches!(&s, Settled::No(m) if m.contains("--transient 300 or more")), "{s:?}");
+        assert!(matches!(&s, Settled::No(m) if m.contains("--transient 192 or more")), "{s:?}");
         // an exponent inside the quasi-periodic band per period (−4e-3 > −5e-3) that is a decay of
         // 0.04 per τ, faster than half the slowest mode's 0.05: converging, not quasi-periodic
-        let mut x = 0.3f64;
-        let chaos: Vec<f64> = (0..64)
-            .flat_map(|_| {
-                x = 3.9 * x * (1.0 - x);
-                [x, 0.0]
-            })
-            .collect();
+        let chaos = logistic(64);
         let rate = ClassifyOptions { decay_rate: 0.05, ..o };
         let long = Some(Record { period: 0.1, transient: 1000 });
         let (m, _, s) = assess(&chaos, 2, &[], Some(-4e-3), &rate, long);
@@ -290,13 +308,7 @@ mod tests {
     #[test]
     fn aperiodic_records_need_stationary_statistics() {
         let o = ClassifyOptions::default();
-        let mut x = 0.3f64;
-        let chaos: Vec<f64> = (0..64)
-            .flat_map(|_| {
-                x = 3.9 * x * (1.0 - x);
-                [x, 0.0]
-            })
-            .collect();
+        let chaos = logistic(64);
         let steady: Vec<Batch> = (0..32).map(|k| batch(5.0 + 0.2 * ((k * 7 % 5) as f64 - 2.0))).collect();
         assert_eq!(settledness(&chaos, 2, &steady, Some(0.3), &o), Settled::Yes);
         // a chaotic transient in one early batch (separated 80 % instead of 50 ± 3 %)
