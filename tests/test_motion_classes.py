@@ -190,3 +190,10 @@ def test_record_whose_halves_differ_is_headlined_not_settled(tmp_path, reducer_t
         + ["--transient", "200", "--periods", "60"],
     )
     assert "motion               not settled (latest: P-1)" in r.output
+
+
+def test_lyapunov_spectrum_refuses_4dof(reducer):
+    from geardyn import floquet
+
+    with pytest.raises(ValueError, match='system.form = "4dof": Lyapunov spectra need'):
+        floquet.lyapunov(reducer.with_(form="4dof"), 0.6, periods=10)

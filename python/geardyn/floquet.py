@@ -33,15 +33,16 @@ def _check_system(system):
         raise TypeError(f"system must be a GearBearingSystem, got {type(system).__name__}")
 
 
-def check_shootable(system):
-    """Shooting solves x = Pⁿ(x) on the whole state: the 4dof form's rigid-body rotation (s1, s2
-    shifted together) drifts while δ(t) repeats, so it has no such fixed point (and a neutral
-    multiplier 1 that says nothing about stability)."""
+def check_shootable(system, what: str = "periodic orbits and Floquet multipliers"):
+    """Shooting solves x = Pⁿ(x) on the whole state, and the tangent flow is that of the whole
+    state: the 4dof form's rigid-body rotation (s1, s2 shifted together) drifts while δ(t)
+    repeats, so it has no such fixed point, and adds neutral multipliers 1 (exponents 0) that say
+    nothing about stability."""
     _check_system(system)
     if system.form == "4dof":
         raise ValueError(
-            'system.form = "4dof": periodic orbits and Floquet multipliers need the rigid-body rotation '
-            'removed; use system.form = "3dof" (the same δ(t))'
+            f'system.form = "4dof": {what} need the state without its drifting rigid-body rotation; '
+            'use system.form = "3dof" (the same δ(t))'
         )
 
 
@@ -504,7 +505,7 @@ def lyapunov(
     mesh periods): the averages are those of the revolution map, per mesh period."""
     from geardyn.simulate import simulate
 
-    _check_system(system)
+    check_shootable(system, "Lyapunov spectra")
     omega = _check_omega(omega)
     if isinstance(periods, bool) or not isinstance(periods, int) or periods < 1:
         raise ValueError(f"periods must be a positive integer, got {periods!r}")
