@@ -185,7 +185,7 @@ def bifurcation(
         classify=_core.Classify(
             period_tol=_core.Classify.for_rtol(run.solver.rtol).period_tol,
             max_period=int(max_period),
-            decay_rate=min({id(s): s for s in systems}.values(), key=lambda s: s.decay_rate).decay_rate,
+            decay_rate=min(s.decay_rate for s in systems),  # cached per system
         ),
         section=section,
         continuation=bool(continuation),
