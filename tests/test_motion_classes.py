@@ -203,3 +203,14 @@ def test_sweep_reads_the_latest_class_as_a_response_does(reducer):
     ds = bifurcation(reducer, [0.6], transient=200, record=60, threads=1)
     assert (str(ds.motion.values.ravel()[0]), int(ds.settled.values.ravel()[0])) == ("P-1", 0)
     assert "P-2 in the first half of the record, P-1 in the second" in str(ds.settled_note.values.ravel()[0])
+
+
+def test_map_judges_settledness_in_natural_time_too(reducer):
+    """Quasi-periodic by its exponent after 10 mesh periods at Ω = 1000 (0.01 natural periods):
+    not settled in a map, as in a sweep and a response."""
+    from geardyn.maps import parameter_map
+
+    kw = {"transient": 10, "record": 16, "continuation": False}
+    m = parameter_map(reducer, {"omega": [1000.0]}, **kw)
+    s = bifurcation(reducer, [1000.0], threads=1, **kw)
+    assert int(m.settled.values.ravel()[0]) == int(s.settled.values.ravel()[0]) == 0

@@ -185,6 +185,14 @@ def _apply(system: GearBearingSystem, changes: Mapping[str, float]) -> GearBeari
     return system.with_(**changes) if changes else system
 
 
+def _slowest_decay(system: GearBearingSystem, dims, values) -> float:
+    """The decay rate settledness is judged with (GearBearingSystem.decay_rate): the slowest of the
+    systems at the corners of the map's parameter axes (Ω changes none), one set of options for
+    every chunk."""
+    ends = [((n, min(v)), (n, max(v))) for n, v in zip(dims, values) if n != "omega"]
+    return min(_apply(system, dict(corner)).decay_rate for corner in itertools.product(*ends))
+
+
 def _chunk_shape(shape, chain_dim, chain_length, periods, chunk_omega, chunk_points) -> tuple[int, ...]:
     """Chunk sizes per dim: whole chains along the chain axis, then the other axes, innermost first."""
     n_c = shape[chain_dim]
@@ -266,8 +274,10 @@ def plan_map(
         chunk_points = _check_int("chunk_points", chunk_points, 1)
     # without continuation every point starts afresh: chains of one point, any chunking
     length = chain_length if continuation else 1
+    run = Run(solver=solver(DEFAULT_METHOD, rtol, atol), transient=transient, periods=record)
     options = _core.Sweep(
-        run=Run(solver=solver(DEFAULT_METHOD, rtol, atol), transient=transient, periods=record),
+        run=run,
+        classify=_core.Classify.for_rtol(run.solver.rtol, _slowest_decay(system, dims, values)),
         section="stroboscopic",
         continuation=bool(continuation),
         chain_length=length,
