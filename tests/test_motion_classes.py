@@ -130,6 +130,17 @@ def test_4dof_sweep_is_classified_as_3dof(reducer):
     assert [list(s.motion.values.ravel()) for s in sweeps] == [["P-1"] * 3] * 2
 
 
+def test_4dof_sweeps_up_and_down_on_one_orbit_show_no_hysteresis(reducer):
+    """Up and down on the same P-1 orbits: the same section points once the drifting rigid rotation
+    is left out (it differs between the two directions' histories)."""
+    from geardyn.analysis import hysteresis_mask
+
+    for form in ("3dof", "4dof"):
+        kw = {"direction": "both", "record": 64, "threads": 1}
+        ds = bifurcation(reducer.with_(form=form), np.linspace(0.6, 0.7, 3), **kw)
+        assert not hysteresis_mask(ds).any(), form
+
+
 @pytest.mark.parametrize(
     "command", [["orbit", "--omega", "0.6"], ["continue", "--from", "0.6", "--to", "0.61"]]
 )

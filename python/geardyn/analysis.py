@@ -109,6 +109,20 @@ def same_section_set(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
     return bool(close.any(axis=1).all() and close.any(axis=0).all())
 
 
+def _comparable_section(sweep) -> np.ndarray:
+    """The section points of one direction of a sweep as the period test sees them (rows per
+    value): the state, or, for a form that carries the rigid-body rotation (4dof), δ, δ' and its
+    other coordinates."""
+    from geardyn.system import ROTATION_STATES
+
+    names = [str(n) for n in sweep.state.values]
+    keep = [i for i, n in enumerate(names) if n not in ROTATION_STATES]
+    if len(keep) == len(names):
+        return sweep.section_state.values
+    lead = [sweep.section_delta.values[..., None], sweep.section_delta_dot.values[..., None]]
+    return np.concatenate([*lead, sweep.section_state.values[..., keep]], axis=-1)
+
+
 def hysteresis_mask(ds, tol: float | None = None) -> np.ndarray:
     """Per sweep value: True where the up and down sweeps differ in motion class or, both
     periodic with the same period, in their set of section points (within `tol`, default the
@@ -120,7 +134,7 @@ def hysteresis_mask(ds, tol: float | None = None) -> np.ndarray:
     cu, cd = up.motion_code.values, down.motion_code.values
     known = (cu != 0) & (cd != 0)
     mask = known & (cu != cd)
-    su, sd = up.section_state.values, down.section_state.values
+    su, sd = _comparable_section(up), _comparable_section(down)
     for i in np.flatnonzero(known & (cu == cd) & (cu > 0)):
         mask[i] = not same_section_set(su[i], sd[i], tol)
     return mask

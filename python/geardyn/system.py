@@ -45,6 +45,10 @@ STATE_NAMES = {
     "4dof": ["y1", "y2", "s1", "s2", "y1_dot", "y2_dot", "s1_dot", "s2_dot"],
     "torsional": ["x", "x_dot"],
 }
+#: The 4dof form's rotation coordinates: they drift together (the rigid-body rotation) while the
+#: motion repeats, so section points are compared on δ, δ' and the other coordinates instead
+#: (which fix s1 − s2 and its rate, as the core's reduced coordinates do).
+ROTATION_STATES = ("s1", "s2", "s1_dot", "s2_dot")
 
 
 class TEHarmonic(BaseModel):
