@@ -533,7 +533,7 @@ def continuation(
 
     out = Path(out)
     system = system_of(config, stiffness)
-    check_shootable(system)  # before the guess's transient, and before --out is made
+    check_shootable(system)  # before the guess's transient
     out.mkdir(parents=True, exist_ok=True)
     branches = continue_orbit(
         system,
