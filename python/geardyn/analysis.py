@@ -137,6 +137,20 @@ def different_distributions(a: np.ndarray, b: np.ndarray, level: float = SECTION
     return False
 
 
+def _comparable_section(sweep) -> np.ndarray:
+    """The section points of one direction of a sweep as the period test sees them (rows per
+    value): the state, or, for a form that carries the rigid-body rotation (4dof), δ, δ' and its
+    other coordinates."""
+    from geardyn.system import ROTATION_STATES
+
+    names = [str(n) for n in sweep.state.values]
+    keep = [i for i, n in enumerate(names) if n not in ROTATION_STATES]
+    if len(keep) == len(names):
+        return sweep.section_state.values
+    lead = [sweep.section_delta.values[..., None], sweep.section_delta_dot.values[..., None]]
+    return np.concatenate([*lead, sweep.section_state.values[..., keep]], axis=-1)
+
+
 def hysteresis_mask(ds, tol: float | None = None) -> np.ndarray:
     """Per sweep value: True where the up and down sweeps differ in motion class or, both
     periodic with the same period, in their set of section points (within `tol`, default the
@@ -149,7 +163,7 @@ def hysteresis_mask(ds, tol: float | None = None) -> np.ndarray:
     cu, cd = up.motion_code.values, down.motion_code.values
     known = (cu != 0) & (cd != 0)
     mask = known & (cu != cd)
-    su, sd = up.section_state.values, down.section_state.values
+    su, sd = _comparable_section(up), _comparable_section(down)
     separated = np.abs(up.disengagement_ratio.values - down.disengagement_ratio.values) > SEPARATION_GAP
     for i in np.flatnonzero(known & (cu == cd) & (cu < 0) & separated):
         mask[i] = different_distributions(su[i], sd[i])

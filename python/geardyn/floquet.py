@@ -33,6 +33,19 @@ def _check_system(system):
         raise TypeError(f"system must be a GearBearingSystem, got {type(system).__name__}")
 
 
+def check_shootable(system, what: str = "periodic orbits and Floquet multipliers"):
+    """Shooting solves x = Pⁿ(x) on the whole state, and the tangent flow is that of the whole
+    state: the 4dof form's rigid-body rotation (s1, s2 shifted together) drifts while δ(t)
+    repeats, so it has no such fixed point, and adds neutral multipliers 1 (exponents 0) that say
+    nothing about stability."""
+    _check_system(system)
+    if system.form == "4dof":
+        raise ValueError(
+            f'system.form = "4dof": {what} need the state without its drifting rigid-body rotation; '
+            'use system.form = "3dof" (the same δ(t))'
+        )
+
+
 def _check_omega(omega):
     return check_omega(float(omega) if isinstance(omega, np.floating) else omega)
 
@@ -196,7 +209,7 @@ def periodic_orbit(
     bifurcation dataset point via `orbit_guess(ds, omega)`. Raises RuntimeError when Newton
     does not converge.
     """
-    _check_system(system)
+    check_shootable(system)
     omega = _check_omega(omega)
     if isinstance(period, bool) or not isinstance(period, int) or not 1 <= period <= 256:
         raise ValueError(f"period must be an integer in [1, 256], got {period!r}")
@@ -481,7 +494,7 @@ def continue_orbit(
     `switch_period_doubling`, continues the doubled branch from each period-doubling point.
     Returns the branches computed (the first is the one asked for).
     """
-    _check_system(system)
+    check_shootable(system)
     w0, w1 = (_check_omega(w) for w in omega_range)
     if w0 == w1:
         raise ValueError(f"the range of Ω is empty: from {w0:g} to {w1:g} (give two different ends)")
@@ -712,7 +725,7 @@ def lyapunov(
     mesh periods): the averages are those of the revolution map, per mesh period."""
     from geardyn.simulate import simulate
 
-    _check_system(system)
+    check_shootable(system, "Lyapunov spectra")
     omega = _check_omega(omega)
     if isinstance(periods, bool) or not isinstance(periods, int) or periods < 1:
         raise ValueError(f"periods must be a positive integer, got {periods!r}")

@@ -14,12 +14,27 @@
 //!   so a chaotic transient that ends inside the record is caught even when it is short.
 //!
 //! A record of fewer than [`MIN_ROWS`] section points is not checked ("unknown").
+//!
+//! [`assess`] adds what the mesh periods alone cannot see, in natural time (τ = ω_n t), from the
+//! system's slowest modal decay rate r (`ClassifyOptions::decay_rate`): at a high Ω a mesh
+//! period is a small fraction of the natural period, and a transient can span thousands of them.
+//! * the transient must last [`DECAY_TIMES`] decay times 1/r of the slowest mode (a record
+//!   shorter than that shows a slow decay as stationary: its halves agree however far off);
+//! * an aperiodic section whose largest exponent is a decay faster than r/2 (per τ) is still
+//!   converging, even when that is within the quasi-periodic band per mesh period;
+//! * when the halves of the record disagree on the class, the class is the second half's (the
+//!   latest), never the first half's transient.
 
-use super::classify::{detect_period, section_scale, ClassifyOptions};
+use super::classify::{classify, detect_period, section_scale, ClassifyOptions, Motion};
 use crate::model::simulate::Batch;
+use std::f64::consts::TAU;
 
 /// Section points below which settledness is not assessed.
 pub const MIN_ROWS: usize = 8;
+
+/// Decay times of the slowest mode a transient must last (e⁻³: 5 % of a disturbance is left;
+/// the period test then sees whether the rest died out).
+pub const DECAY_TIMES: f64 = 3.0;
 
 /// Floors of the statistics test: disengagement ratio, back-side ratio, impacts per period.
 const FLOORS: [f64; 3] = [0.01, 0.01, 0.02];
@@ -106,6 +121,89 @@ pub fn settledness(
     }
 }
 
+/// How the record was made: the mesh period (τ) and the mesh periods integrated before it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Record {
+    pub period: f64,
+    pub transient: u64,
+}
+
+/// Class, line fraction of the section and settledness of a record (module docs); `record`:
+/// None when unknown (no checks in natural time).
+pub fn assess(
+    points: &[f64],
+    dim: usize,
+    batches: &[Batch],
+    lyapunov: Option<f64>,
+    opts: &ClassifyOptions,
+    record: Option<Record>,
+) -> (Motion, f64, Settled) {
+    let mut settled = settledness(points, dim, batches, lyapunov, opts);
+    let (mut motion, line_fraction) = classify(latest(points, dim, opts), dim, lyapunov, opts);
+    let (Some(record), true) = (record, opts.decay_rate > 0.0) else {
+        return (motion, line_fraction, settled);
+    };
+    if motion == Motion::QuasiPeriodic {
+        if let Some(why) = converging(lyapunov.unwrap_or(0.0), opts.decay_rate, record.period) {
+            motion = Motion::Aperiodic;
+            settled = Settled::No(why);
+        }
+    }
+    if let Some(short) = short_transient(record, opts.decay_rate) {
+        settled = match settled {
+            Settled::Yes => Settled::No(short),
+            Settled::No(why) => Settled::No(format!("{why}; {short}")),
+            unknown => unknown,
+        };
+    }
+    (motion, line_fraction, settled)
+}
+
+/// Why an exponent λ per mesh period (of `period` τ) inside the quasi-periodic band is a decay
+/// faster than half the slowest mode's `rate`, or None.
+fn converging(lyapunov: f64, rate: f64, period: f64) -> Option<String> {
+    let decay = -lyapunov / period;
+    (decay > 0.5 * rate).then(|| {
+        format!(
+            "aperiodic section with largest Lyapunov exponent {lyapunov:.3e} per mesh period, a decay \
+             of {decay:.3} per unit ω_n t (the slowest mode decays at {rate:.3}): still converging"
+        )
+    })
+}
+
+/// Why the transient was too short for the slowest mode to decay, with the one that is not, or None.
+fn short_transient(record: Record, rate: f64) -> Option<String> {
+    let needed = DECAY_TIMES / rate;
+    let done = record.transient as f64 * record.period;
+    (done < needed).then(|| {
+        format!(
+            "the transient of {} mesh periods lasts {:.2} natural periods, less than the {:.1} of \
+             {DECAY_TIMES} decay times of the slowest mode (decay rate {rate:.3} ω_n): \
+             --transient {} or more",
+            record.transient,
+            done / TAU,
+            needed / TAU,
+            (needed / record.period).ceil() as u64
+        )
+    })
+}
+
+/// The part of the record its class is read from: all of it, or only the second half when the
+/// halves' periods differ (the first is a transient).
+fn latest<'a>(points: &'a [f64], dim: usize, opts: &ClassifyOptions) -> &'a [f64] {
+    let rows = points.len().checked_div(dim).unwrap_or(0);
+    if rows < MIN_ROWS {
+        return points;
+    }
+    let (first, second) = points.split_at(rows / 2 * dim);
+    let period = |h: &[f64]| detect_period(h, dim, opts.max_period, opts.tol);
+    if period(first) == period(second) {
+        points
+    } else {
+        second
+    }
+}
+
 /// The first half's batches within the spread of the second half's (module docs).
 fn statistics_agree(batches: &[Batch]) -> Settled {
     let half = batches.len() / 2;
@@ -140,6 +238,17 @@ mod tests {
         (0..rows).flat_map(|k| [((k % n) as f64).sin() + 2.0 + offset, 1.0]).collect()
     }
 
+    /// A chaotic section: the logistic map at r = 3.9.
+    fn logistic(rows: usize) -> Vec<f64> {
+        let mut x = 0.3f64;
+        (0..rows)
+            .flat_map(|_| {
+                x = 3.9 * x * (1.0 - x);
+                [x, 0.0]
+            })
+            .collect()
+    }
+
     fn batch(sep: f64) -> Batch {
         Batch { periods: 10, mode_time: [10.0 - sep, sep, 0.0], event_counts: [5, 5, 0, 0] }
     }
@@ -166,15 +275,40 @@ mod tests {
     }
 
     #[test]
+    fn assess_reads_the_latest_half_and_checks_natural_time() {
+        let o = ClassifyOptions::default();
+        // P-4 decaying into P-2: the class is the second half's, and the record not settled
+        let mut p: Vec<f64> = orbit(4, 20, 0.0);
+        p.extend(orbit(2, 20, 0.0));
+        let (m, _, s) = assess(&p, 2, &[], None, &o, None);
+        assert_eq!(m, Motion::Periodic(2));
+        assert!(matches!(&s, Settled::No(m) if m.contains("P-4 in the first half")), "{s:?}");
+        // a settled P-2 after a transient of 100 periods of τ = 0.125 (12.5 τ): enough for a
+        // decay rate of 1 (3 decay times: 3 τ), not for 0.125 (24 τ, 192 periods)
+        let record = Some(Record { period: 0.125, transient: 100 });
+        let fast = ClassifyOptions { decay_rate: 1.0, ..o };
+        assert_eq!(assess(&orbit(2, 40, 0.0), 2, &[], None, &fast, record).2, Settled::Yes);
+        let slow = ClassifyOptions { decay_rate: 0.125, ..o };
+        let s = assess(&orbit(2, 40, 0.0), 2, &[], None, &slow, record).2;
+        assert!(matches!(&s, Settled::No(m) if m.contains("--transient 192 or more")), "{s:?}");
+        // an exponent inside the quasi-periodic band per period (−4e-3 > −5e-3) that is a decay of
+        // 0.04 per τ, faster than half the slowest mode's 0.05: converging, not quasi-periodic
+        let chaos = logistic(64);
+        let rate = ClassifyOptions { decay_rate: 0.05, ..o };
+        let long = Some(Record { period: 0.1, transient: 1000 });
+        let (m, _, s) = assess(&chaos, 2, &[], Some(-4e-3), &rate, long);
+        assert_eq!(m, Motion::Aperiodic);
+        assert!(matches!(&s, Settled::No(m) if m.contains("still converging")), "{s:?}");
+        // the same exponent over a mesh period of 10 τ is a slow decay: quasi-periodic, settled
+        let (m, _, s) =
+            assess(&chaos, 2, &[], Some(-4e-3), &rate, Some(Record { period: 10.0, transient: 100 }));
+        assert_eq!((m, s), (Motion::QuasiPeriodic, Settled::Yes));
+    }
+
+    #[test]
     fn aperiodic_records_need_stationary_statistics() {
         let o = ClassifyOptions::default();
-        let mut x = 0.3f64;
-        let chaos: Vec<f64> = (0..64)
-            .flat_map(|_| {
-                x = 3.9 * x * (1.0 - x);
-                [x, 0.0]
-            })
-            .collect();
+        let chaos = logistic(64);
         let steady: Vec<Batch> = (0..32).map(|k| batch(5.0 + 0.2 * ((k * 7 % 5) as f64 - 2.0))).collect();
         assert_eq!(settledness(&chaos, 2, &steady, Some(0.3), &o), Settled::Yes);
         // a chaotic transient in one early batch (separated 80 % instead of 50 ± 3 %)
