@@ -91,10 +91,16 @@ FAST_EXAMPLES = sorted(p for p in (ROOT / "examples").glob("*.py") if "slow" not
 
 @pytest.mark.parametrize("script", FAST_EXAMPLES, ids=lambda p: p.name)
 def test_example_runs(script, tmp_path):
+    """Each example runs, writing what it makes into the test's folder (given as its output
+    argument, [output.png] or [folder] on its usage line), never over the docs' figures."""
+    usage = re.search(rf"examples/{re.escape(script.name)} \[(output\.png|folder)\]", script.read_text())
+    where = {"output.png": tmp_path / "output.png", "folder": tmp_path}
+    output = [] if usage is None else [str(where[usage.group(1)])]
     r = subprocess.run(
-        [sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600
+        [sys.executable, str(script), *output], cwd=tmp_path, capture_output=True, text=True, timeout=600
     )
     assert r.returncode == 0, r.stderr[-2000:]
+    assert not output or any(tmp_path.iterdir()), "the example wrote its figure where it was told"
 
 
 def test_cli_help_lists_the_commands():

@@ -214,10 +214,6 @@ def reducer_guess(reducer):
     return bifurcation(reducer, np.linspace(0.55, 0.6, 11), transient=500, record=16, lyapunov_periods=0)
 
 
-def _contact_losses(system, omega, guess):
-    return fq.periodic_orbit(system, omega, 1, guess).impacts["contact_loss"]
-
-
 def test_grazing_is_refined_whatever_the_step(reducer, reducer_guess):
     """The grazing of the P-1 orbit is bisected onto the first contact loss: the same Ω to the
     stated tolerance for every arclength step, with no loss just before it and a loss just after
@@ -234,16 +230,16 @@ def test_grazing_is_refined_whatever_the_step(reducer, reducer_guess):
             assert abs(a.omega - b.omega) <= a.tolerance + b.tolerance
     pt = found[0]
     margin = 10 * pt.tolerance
-    assert _contact_losses(reducer, pt.omega - margin, pt.state) == 0
-    assert _contact_losses(reducer, pt.omega + margin, pt.state) == 1
+    assert _separations(reducer, pt.omega - margin, 1, pt.state) == 0
+    assert _separations(reducer, pt.omega + margin, 1, pt.state) == 1
     # the digits printed are those the bracket guarantees: the last to ±1
     assert pt.omega_text == f"{pt.omega:.8f}" and fq.omega_decimals(0.5e-7) == 7
 
 
 def test_grazing_is_the_first_touch_of_the_flank(reducer, reducer_guess):
     """Event-free: δ sampled densely along the orbit just before the grazing stays above b, and
-    just after it dips below b. (A shallow dip between the event scan's samples used to be missed,
-    putting the grazing ~6e-6 late in Ω.)"""
+    just after it dips below b. (The event scan misses a dip this shallow between its samples: a
+    grazing read from the orbit's events came ~1e-6 late in Ω.)"""
     guess = fq.orbit_guess(reducer_guess, 0.6)
     (pt,) = fq.continue_orbit(reducer, (0.6, 0.64), 1, guess, step=1e-2)[0].points
     b = reducer.half_backlash
@@ -361,6 +357,17 @@ def test_paper_fold_and_grazing_do_not_depend_on_the_step(paper):
         assert abs(a.omega - b.omega) <= a.tolerance + b.tolerance, (a.kind, a.omega, b.omega)
     graze = found[0][1]
     margin = 10 * graze.tolerance
-    before = fq.periodic_orbit(paper, graze.omega - margin, 2, graze.state)
-    after = fq.periodic_orbit(paper, graze.omega + margin, 2, graze.state)
-    assert before.impacts["contact_loss"] == 2 and after.impacts["contact_loss"] == 1
+    assert _separations(paper, graze.omega - margin, 2, graze.state) == 2
+    assert _separations(paper, graze.omega + margin, 2, graze.state) == 1
+
+
+def _separations(system, omega, period, guess) -> int:
+    """Event-free: the times the teeth separate over the orbit at Ω (shot from `guess`), counted
+    on δ sampled 20,000 times per mesh period (the event scan can miss the shallow dip of a
+    first touch)."""
+    orbit = fq.periodic_orbit(system, omega, period, guess)
+    ds = gd.simulate(
+        system, omega=omega, transient=0, periods=period, samples_per_period=20000, initial_state=orbit.state
+    )
+    apart = np.abs(ds.delta.values) < system.half_backlash
+    return int(np.count_nonzero(apart[1:] & ~apart[:-1]) + (apart[0] and not apart[-1]))

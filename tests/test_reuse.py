@@ -49,7 +49,9 @@ def saved(tmp_path_factory, config):
         store=root / "map.zarr",
         threads=1,
     )
+    jobs.continuation(config, root / "cont", 0.8, 0.82, step=0.005, sweep_points=11)
     return {
+        "branch": root / "cont" / "branch_0_P1.nc",
         "response": root / "response" / "response.nc",
         "bifurcation": root / "bif" / "bifurcation_fourier.nc",
         "frequency_response": root / "fr" / "frequency_response.nc",
@@ -98,6 +100,7 @@ EXPECTED_FIGURES = {
     "frequency_response": {"frequency_response.png"},
     "map": {"map_omega_mesh_damping_ratio.png"},
     "tvms": {"tvms.png"},
+    "branch": {"branches.png"},
 }
 
 

@@ -648,20 +648,49 @@ def _refine(system, period, za, zb, kind, tol, solver) -> BifurcationPoint:
     return BifurcationPoint(kind, omega, state, mu, tolerance=0.5 * (hi - lo) * span)
 
 
+#: Samples per mesh period of the event-free look at a trial orbit near a grazing: the first
+#: touch of a flank is a dip too shallow and short for the event scan's samples (the scan sees
+#: it ~1e-6 later in Ω), not for these.
+GRAZE_SAMPLES = 20_000
+
+
+def _regions(system, omega: float, period: int, state) -> tuple[int, ...]:
+    """The contact regions an orbit visits over its period, in order, from δ sampled densely
+    (+1 drive side, 0 separated, −1 back side; repeats merged): event-free."""
+    from geardyn.simulate import simulate
+
+    ds = simulate(
+        system,
+        omega=omega,
+        transient=0,
+        periods=period * system.revolution_period,
+        samples_per_period=GRAZE_SAMPLES,
+        initial_state=state,
+        record_events=False,
+        lyapunov_periods=0,
+    )
+    b = system.half_backlash
+    region = np.where(ds.delta.values > b, 1, np.where(ds.delta.values < -b, -1, 0))
+    return tuple(int(r) for r in region[np.r_[True, region[1:] != region[:-1]]])
+
+
 def _refine_grazing(
     system, period, za, zb, events, after, tol, solver
 ) -> tuple[BifurcationPoint, PeriodicOrbit]:
     """The grazing between za (impact sequence `events`) and zb (past it, sequence `after`) by
-    bisection on "not grazed yet", each trial orbit shot at fixed Ω: the grazing lies in the
-    final bracket, reported as its middle ± half its width (wider than `tol` when shooting
-    fails right next to it), and the last orbit before it (the point's state and multipliers)."""
+    bisection on "not grazed yet" — the trial orbit (shot at fixed Ω) visits the contact regions
+    za's orbit visits, in the same order, seen on δ sampled densely (`_regions`), so that the
+    first touch counts however shallow: the grazing lies in the final bracket, reported as its
+    middle ± half its width (wider than `tol` when shooting fails right next to it), and the
+    last orbit before it (the point's state and multipliers)."""
+    reference = _regions(system, za[-1], period, za[:-1])
 
     def same_side(z):
         try:
             orb = periodic_orbit(system, z[-1], period, z[:-1], solver=solver)
         except RuntimeError:  # no orbit next to the grazing: keep the bracket reached
             return None, None
-        return not _grazed(events, tuple(orb.impacts.values()), orb.min_loss_speed), orb
+        return _regions(system, z[-1], period, orb.state) == reference, orb
 
     lo, hi, before = _bisect(za, zb, abs(zb[-1] - za[-1]), tol, same_side)
     if before is None:

@@ -361,9 +361,6 @@ const GL5: [(f64, f64); 5] = [
 /// Time tolerance of a turning point of δ, relative to the step: the extreme value is off by
 /// O(tolerance²), far below the integration error.
 const TURN_TOL: f64 = 1e-6;
-/// Depth (relative to b) below which a dip out of a contact region at a turning point of δ is
-/// round-off, not an excursion: e.g. a start at rest on the surface, δ − b ≈ −1e-21.
-const DIP_TOL: f64 = 1e-12;
 
 /// Integrate the model from `y0` (local time 0 of period 0) according to `opts`.
 pub fn simulate<const N: usize, F: Form<N>>(
@@ -655,19 +652,6 @@ where
         self.st.dense_dot(t, &F::DELTA) - e
     }
 
-    /// The turning point of δ inside the last step when δ' changes sign between its ends
-    /// (`v0`, `v1`), as a root of δ' on the dense output.
-    fn turning_point(&self, t0: f64, t1: f64, v0: f64, v1: f64) -> Option<f64> {
-        if v0 == 0.0 || v1 == 0.0 || (v0 > 0.0) == (v1 > 0.0) {
-            return None;
-        }
-        let ddelta = |t: f64| {
-            let de = self.model.transmission_error(self.model.interval, self.model.phase(t)).1;
-            self.st.dense_dot(t, &F::DDELTA) - de
-        };
-        brent_root(ddelta, t0, t1, v0, v1, TURN_TOL * (t1 - t0))
-    }
-
     /// δ and δ' of the exact state y at local time t (one table evaluation). δ is summed as
     /// the dense output's `dense_dot` sums it, which reproduces the end states exactly: the
     /// value equals `delta_at` at a step end bit for bit.
@@ -715,30 +699,20 @@ where
         }
         self.st.densify(&*self.model);
         let tol = time_tol(t1);
-        let turn = self.turning_point(t0, t1, start.ddelta, end.ddelta);
         let upper = |t: f64| self.delta_at(t) - b;
         let lower = |t: f64| self.delta_at(t) + b;
         let (up0, up1) = ((t0, d0 - b), (t1, d1 - b));
         let (lo0, lo1) = ((t0, d0 + b), (t1, d1 + b));
-        let scan = |g: &dyn Fn(f64) -> f64, a: (f64, f64), z: (f64, f64), inside_positive: bool| {
-            // a turning point of δ outside the region is a sample too: a shallow excursion out
-            // and back around it (next to a grazing) can be shorter than the samples' spacing
-            let sgn = if inside_positive { 1.0 } else { -1.0 };
-            let dip = turn
-                .map(|tm| (tm, g(tm)))
-                .filter(|&(tm, v)| a.0 < tm && tm < z.0 && sgn * v < -DIP_TOL * b.max(1.0));
-            match dip {
-                Some(m) => first_crossing_from(g, a, m, inside_positive, SAMPLES, tol)
-                    .or_else(|| first_crossing_from(g, m, z, inside_positive, SAMPLES, tol)),
-                None => first_crossing_from(g, a, z, inside_positive, SAMPLES, tol),
-            }
-        };
         let found = match self.model.mode {
-            Mode::Drive => scan(&upper, up0, up1, true).map(|t| (t, Mode::Separated)),
-            Mode::Back => scan(&lower, lo0, lo1, false).map(|t| (t, Mode::Separated)),
+            Mode::Drive => {
+                first_crossing_from(upper, up0, up1, true, SAMPLES, tol).map(|t| (t, Mode::Separated))
+            }
+            Mode::Back => {
+                first_crossing_from(lower, lo0, lo1, false, SAMPLES, tol).map(|t| (t, Mode::Separated))
+            }
             Mode::Separated => {
-                let up = scan(&upper, up0, up1, false);
-                let down = scan(&lower, lo0, lo1, true);
+                let up = first_crossing_from(upper, up0, up1, false, SAMPLES, tol);
+                let down = first_crossing_from(lower, lo0, lo1, true, SAMPLES, tol);
                 match (up, down) {
                     (Some(a), Some(d)) if d < a => Some((d, Mode::Back)),
                     (Some(a), _) => Some((a, Mode::Drive)),

@@ -367,30 +367,6 @@ fn grazing_start_on_the_surface_enters_contact() {
     assert!(max > 1.0 + 2.0 * w - 1e-3);
 }
 
-/// A shallow dip out of contact inside one step (next to a grazing): in contact without
-/// damping Z = δ − b = W + (W + ε) cos τ from Z(0) = 2W + ε at rest, so Z dips to −ε around
-/// τ = π for a time ~ 2√(2ε/W), far shorter than the scan's sample spacing. The turning point
-/// of δ is sampled too: the contact loss is found at cos τ = −W/(W + ε); without the dip
-/// (ε < 0) there is none.
-#[test]
-fn shallow_dip_out_of_contact_is_found() {
-    let w = 0.3;
-    let sys = System::new(params(w, 0.0, 0.0), constant_mesh(1.0)).unwrap();
-    for eps in [1e-9, -1e-9] {
-        let mut m = GearModel::<Torsional>::new(&sys, 0.9).unwrap();
-        let opts = Options { periods: 1, method: tight(), record_events: true, ..Options::default() };
-        let out = simulate(&mut m, &[1.0 + 2.0 * w + eps, 0.0], &opts).unwrap();
-        let losses = out.event_counts[EventKind::ContactLoss as usize];
-        if eps > 0.0 {
-            assert_eq!(losses, 1, "the dip of depth {eps} was missed");
-            let exact = (-w / (w + eps)).acos();
-            assert!((out.event_time[0] - exact).abs() < 1e-6, "{} vs {exact}", out.event_time[0]);
-        } else {
-            assert_eq!(losses, 0);
-        }
-    }
-}
-
 /// Parametric resonance of a rectangular TVMS without friction: with two-sided contact the
 /// response outgrows the backlash and diverges; that is reported, with time and state.
 #[test]
