@@ -310,10 +310,14 @@ def test_plot_parameter_map_hatches_points_not_settled(reference):
     for ax in fig.axes[:2]:
         hatched = [p for p in ax.patches if p.get_hatch() == maps.NOT_SETTLED_HATCH]
         assert len(hatched) == unsettled.sum()
-        centres = {(p.get_x() + p.get_width() / 2, p.get_y() + p.get_height() / 2) for p in hatched}
         om, mu = np.nonzero(unsettled)  # dims (omega, mu)
-        expected = zip(reference.omega.values[om], reference.mu.values[mu])
-        assert all(any(np.allclose(c, e) for c in centres) for e in expected)
+        expected = zip(reference.omega.values[om], reference.mu.values[mu], strict=True)
+
+        def covers(p, x, y):  # (a cell at the edge of the allowed range is clipped: not centred)
+            (x0, y0), (x1, y1) = p.get_xy(), (p.get_x() + p.get_width(), p.get_y() + p.get_height())
+            return x0 <= x <= x1 and y0 <= y <= y1
+
+        assert all(any(covers(p, x, y) for p in hatched) for x, y in expected)
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert f"not settled ({unsettled.sum()} of {unsettled.size}): class uncertain" in labels
 
