@@ -7,6 +7,7 @@ import math
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -56,36 +57,13 @@ def test_damage_files_hold_the_numbers_printed(crack_run):
 
 
 #: A made-up reducer whose cases at Ω = 0.6 settle only after a longer transient than 5 revolutions.
-SLOW_PAIR = """
-[pair]
-module = 0.003
-pressure_angle_deg = 20.0
-face_width = 0.030
-pinion = { z = 21, profile_shift = 0.2, bore_radius = 0.012 }
-gear = { z = 62, profile_shift = 0.0, bore_radius = 0.030 }
-
-[stiffness]
-mu = 0.07
-
-[system]
-stiffness = "dtvms"
-mass_pinion = 0.9
-mass_gear = 7.5
-bearing_stiffness_pinion = 4.0e8
-bearing_stiffness_gear = 5.0e8
-bearing_damping_pinion = 2.5e3
-bearing_damping_gear = 3.0e3
-load_torque = 30.0
-half_backlash = 5.0e-5
-te_amplitude = 8.0e-6
-mesh_damping_ratio = 0.03
-"""
+SLOW_PAIR = Path(__file__).parent / "data" / "reducer_z21_z62.toml"
 
 
 def test_the_table_and_figure_say_which_cases_are_not_settled(tmp_path):
     from geardyn.plots import NOT_SETTLED_LINE, plot_damage_indicators
 
-    (tmp_path / "pair.toml").write_text(SLOW_PAIR)
+    (tmp_path / "pair.toml").write_text(SLOW_PAIR.read_text())
     out = tmp_path / "out"
     args = ["--config", "pair.toml", "--crack-depth", "0:0.002:3", "--omega", "0.6", "--transient", "5"]
     r = geardyn("damage", *args, "--out", out, cwd=tmp_path, timeout=300)

@@ -221,7 +221,7 @@ def test_ks1991_preset_shows_the_classic_jump(tmp_path):
 
 
 #: A z21/z62 pair whose up and down sweeps meet coexisting aperiodic attractors.
-Z21_Z62 = DATA / "z21_z62.toml"
+Z21_Z62 = DATA / "reducer_z21_z62.toml"
 
 
 def strict_json(text: str):

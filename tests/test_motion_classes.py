@@ -3,6 +3,7 @@ the 3dof one), settledness judged in natural time at high Ω, and the class of a
 disagree."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,49 +21,12 @@ runner = CliRunner()
 
 #: A made-up z21/z62 m3 reducer: P-1 at Ω = 0.6 after 500 periods (P-2 decaying into P-1 before);
 #: its gear's bearing mode is the slowest to decay (0.0055 per unit ω_n t).
-REDUCER = """
-[meta]
-name = "z21-z62-m3"
-source = "a made-up reducer"
-
-[pair]
-module = 0.003
-pressure_angle_deg = 20.0
-face_width = 0.030
-
-[pair.pinion]
-z = 21
-profile_shift = 0.2
-bore_radius = 0.012
-
-[pair.gear]
-z = 62
-profile_shift = 0.0
-bore_radius = 0.030
-
-[stiffness]
-mu = 0.07
-
-[system]
-stiffness = "dtvms"
-mass_pinion = 0.9
-mass_gear = 7.5
-bearing_stiffness_pinion = 4.0e8
-bearing_stiffness_gear = 5.0e8
-bearing_damping_pinion = 2.5e3
-bearing_damping_gear = 3.0e3
-load_torque = 30.0
-half_backlash = 5.0e-5
-te_amplitude = 8.0e-6
-mesh_damping_ratio = 0.03
-"""
+REDUCER = Path(__file__).parent / "data" / "reducer_z21_z62.toml"
 
 
 @pytest.fixture(scope="module")
-def reducer_toml(tmp_path_factory):
-    path = tmp_path_factory.mktemp("reducer") / "reducer.toml"
-    path.write_text(REDUCER)
-    return path
+def reducer_toml():
+    return REDUCER
 
 
 @pytest.fixture(scope="module")
