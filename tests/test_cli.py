@@ -177,7 +177,7 @@ def test_bifurcation_names_values_not_settled_in_its_table_and_figure(tmp_path):
     bad = ds.omega.values[ds.settled.sel(direction="up").values == 0]
     assert bad.size  # the transient is short
     notes = [line.strip() for line in r.output.splitlines() if "not settled" in line]
-    assert len(notes) == 1 and notes[0].startswith(f"{bad.size} values not settled (Ω = {bad[0]:.5g}")
+    assert len(notes) == 1 and notes[0].startswith(f"{bad.size} values not settled (Ω = {bad[0]:.4f}")
     assert notes[0].endswith("a longer --transient")
     assert notes[0] in (tmp_path / "intervals_dtvms.txt").read_text().splitlines()
     ax = plots.plot_bifurcation({"DTVMS": ds}).axes[0]
@@ -339,3 +339,21 @@ def test_every_result_names_the_config_it_came_from(args, written, tmp_path):
         assert attrs["config_name"] == "my-pair" and attrs["config_source"]
         config = json.loads(attrs["config_json"])
         assert config["meta"]["name"] == "my-pair" and config["system"]["half_backlash"] == 2e-5
+
+
+def test_value_ranges_name_runs_of_consecutive_grid_values():
+    from geardyn.analysis import value_ranges
+
+    grid = np.round(np.linspace(0.9, 1.0, 11), 4)
+    assert value_ranges(grid, [0.91, 0.92, 0.93, 0.95, 0.99, 1.0]) == "0.9100–0.9300, 0.9500, 0.9900–1.0000"
+    assert value_ranges(grid, [0.91, 0.93, 0.95], shown=2) == "0.9100, 0.9300, …"
+    assert value_ranges(grid, []) == ""
+
+
+def test_a_pitch_step_of_round_off_is_printed_as_none():
+    """Without friction the step is exactly 0; the two fitted pieces meet to round-off, which the
+    console says instead of printing it as a step (the JSON keeps the computed value)."""
+    from geardyn.cli import _step_text
+
+    assert _step_text(1.1e-5, 4.7e8) == "0 N/m (|step| < 1e-10 k̄: round-off)"
+    assert _step_text(2.0241e7, 4.7e8) == "2.0241e+07 N/m"

@@ -202,6 +202,15 @@ def hysteresis_bands(ds, tol: float | None = None) -> list[HysteresisBand]:
     return bands
 
 
+def value_ranges(grid, values, shown: int = 8, more: str = "…") -> str:
+    """The grid values `values` as runs of consecutive ones, the first `shown` runs of them and
+    `more` after them if there are others: "0.3015–0.3085, 0.4240, …"."""
+    at = np.flatnonzero(np.isin(grid, values))
+    runs = np.split(at, np.flatnonzero(np.diff(at) > 1) + 1) if len(at) else []
+    text = [f"{grid[r[0]]:.4f}" if len(r) == 1 else f"{grid[r[0]]:.4f}–{grid[r[-1]]:.4f}" for r in runs]
+    return ", ".join(text[:shown] + ([more] if len(text) > shown else []))
+
+
 def format_intervals(runs: list[Interval]) -> str:
     return "\n".join(str(r) for r in runs)
 

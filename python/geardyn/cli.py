@@ -48,14 +48,13 @@ def command(name: str | None = None):
 
     return register
 
+
 Preset = Annotated[str | None, typer.Option("--preset", help="built-in preset name (default chen2026)")]
 Config = Annotated[Path | None, typer.Option("--config", help="TOML config file")]
 Sets = Annotated[list[str] | None, typer.Option("--set", help="override a field: key=value (repeatable)")]
 Out = Annotated[Path, typer.Option("--out", help="output directory for figures and data")]
 Json = Annotated[bool, typer.Option("--json", help="print a machine-readable summary on stdout")]
-Threads = Annotated[
-    int | None, typer.Option("--threads", min=1, help="worker threads (default: all cores)")
-]
+Threads = Annotated[int | None, typer.Option("--threads", min=1, help="worker threads (default: all cores)")]
 Resume = Annotated[
     bool, typer.Option("--resume", help="continue the interrupted sweep in --out (same inputs)")
 ]
@@ -167,6 +166,17 @@ def _run(job, *args, **kwargs) -> dict:
         _fail(*known)
 
 
+#: A pitch-point step below this share of the mean stiffness is the round-off of two fitted
+#: pieces meeting (the step is exactly 0 without friction), not a step.
+STEP_ROUND_OFF = 1e-10
+
+
+def _step_text(step: float, mean: float) -> str:
+    if abs(step) < STEP_ROUND_OFF * mean:
+        return f"0 N/m (|step| < {STEP_ROUND_OFF:g} k̄: round-off)"
+    return f"{step:.4e} N/m"
+
+
 def _variant_text(variant: dict) -> str:
     """The options of a TVMS variant that differ from geardyn's model ('default' if none)."""
     from geardyn.stiffness import TVMSVariant
@@ -205,7 +215,10 @@ def tvms(
             f"TVMS variant         {_variant_text(s['tvms_variant'])}",
             f"mean k_m (μ = {s['mu']:g})    {s['mean_stiffness']:.5e} N/m   "
             f"(min {s['min_stiffness']:.4e}, max {s['max_stiffness']:.4e})",
-            *[f"pitch-point step μ = {m:<5} {v:.4e} N/m" for m, v in s["pitch_step"].items()],
+            *[
+                f"pitch-point step μ = {m:<5} {_step_text(v, s['mean_stiffness'])}"
+                for m, v in s["pitch_step"].items()
+            ],
             f"Fourier free fit     w = {s['fourier_free']['w']:.6f} "
             f"({100 * s['fourier_free']['w_relative_error']:+.4f} % vs z1)",
             f"wrote {len(s['files'])} files to {out}  ({s['wall_time_s']:.2f} s)",
@@ -460,7 +473,7 @@ def bifurcation(
         for d, runs in m["intervals"].items():
             lines.append(f"{model}, {d} sweep:")
             lines += [f"  {r['motion']:<15} ({r['start']:.4f}, {r['end']:.4f})" for r in runs]
-            lines += [f"  {note}" for note in jobs.sweep_notes(m, d)]
+            lines += [f"  {note}" for note in jobs.sweep_notes(m, d, s["omega"])]
     lines.append(f"wrote {len(s['files'])} files to {out}")
     _report(s, as_json, lines)
 
@@ -503,17 +516,6 @@ def _edge(which: str, bracket, band: dict) -> str:
         return f"{which} edge open: the band reaches the end of the grid and may go on beyond it"
     text = f"{which} edge in ({bracket[0]:.4f}, {bracket[1]:.4f})"
     return text + (" on a value not settled" if which in band["unsettled_edges"] else "")
-
-
-def _value_ranges(grid, values, shown: int = 8) -> str:
-    """The grid values `values` as runs of consecutive ones, the first `shown` of them:
-    "0.3015–0.3085, 0.4240, …"."""
-    import numpy as np
-
-    at = np.flatnonzero(np.isin(grid, values))
-    runs = np.split(at, np.flatnonzero(np.diff(at) > 1) + 1) if len(at) else []
-    text = [f"{grid[r[0]]:.4f}" if len(r) == 1 else f"{grid[r[0]]:.4f}–{grid[r[-1]]:.4f}" for r in runs]
-    return ", ".join(text[:shown] + (["… (all in the JSON: not_settled)"] if len(text) > shown else []))
 
 
 def _peak_line(direction: str, omega, rms, factor, unsettled) -> str:
@@ -597,6 +599,8 @@ def frequency_response(
     )
     import numpy as np
 
+    from geardyn.analysis import value_ranges
+
     lines = []
     for d, c in s["curves"].items():
         rms, factor = np.asarray(c["dte_rms"], dtype=float), np.asarray(c["dynamic_factor"], dtype=float)
@@ -605,8 +609,8 @@ def frequency_response(
         if s["not_settled"][d]:
             lines.append(
                 f"     {len(s['not_settled'][d])} of {len(grid)} values not settled (Ω = "
-                f"{_value_ranges(grid, s['not_settled'][d])}): their records' halves disagree; a longer "
-                "--transient"
+                f"{value_ranges(grid, s['not_settled'][d], more='… (all in the JSON: not_settled)')}): "
+                "their records' halves disagree; a longer --transient"
             )
     iso = s["iso"]
     if "n_E1_rpm" in iso:
@@ -1087,4 +1091,3 @@ def _command(argv: list[str] | None) -> int:
 
 
 import geardyn.cli_map  # noqa: E402, F401  (registers `geardyn map`)
-

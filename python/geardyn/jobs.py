@@ -458,7 +458,7 @@ def bifurcation(
         write_text(
             out / f"intervals_{model}.txt",
             "\n\n".join(
-                "\n".join([f"{model}, {d} sweep", format_intervals(r), *sweep_notes(m, d)])
+                "\n".join([f"{model}, {d} sweep", format_intervals(r), *sweep_notes(m, d, omega)])
                 for d, r in table.items()
             )
             + "\n",
@@ -491,14 +491,17 @@ SWEEP_NOTES = (
 )
 
 
-def sweep_notes(m: dict, direction: str) -> list[str]:
-    """Lines naming the Ω values of one direction of a model's sweep summary (`bifurcation`)
-    that were not settled or failed, with what to do: in the console and the interval table."""
+def sweep_notes(m: dict, direction: str, omega) -> list[str]:
+    """Lines naming the Ω values (of the sweep's grid `omega`) of one direction of a model's
+    sweep summary (`bifurcation`) that were not settled or failed, as runs of consecutive grid
+    values, with what to do: in the console and the interval table."""
+    from geardyn.analysis import value_ranges
+
     lines = []
     for what, key, hint in SWEEP_NOTES:
         values = m[key][direction]
         if values:
-            shown = ", ".join(f"{v:.5g}" for v in values[:6]) + (", …" if len(values) > 6 else "")
+            shown = value_ranges(np.asarray(omega), values, shown=6)
             lines.append(f"{len(values)} values {what} (Ω = {shown}); {hint}")
     return lines
 
