@@ -610,7 +610,7 @@ def frequency_response(
             lines.append(
                 f"     {len(s['not_settled'][d])} of {len(grid)} values not settled (Ω = "
                 f"{value_ranges(grid, s['not_settled'][d], more='… (all in the JSON: not_settled)')}): "
-                "their records' halves disagree; a longer --transient"
+                f"{NOT_SETTLED_HINT}"
             )
     iso = s["iso"]
     if "n_E1_rpm" in iso:
