@@ -498,7 +498,8 @@ class _Place:
         return f"[{self.table}] {self.key}" if self.key else f"[{self.table}]"
 
 
-def _table_data(config: dict, name: str) -> dict:
+def table_data(config: dict, name: str) -> dict:
+    """The keys a config gives in table `name` (dotted, e.g. "pair.pinion"); {} if none."""
     node: Any = config
     for part in name.split("."):
         node = node.get(part, {}) if isinstance(node, dict) else {}
@@ -526,7 +527,7 @@ def _locate(root: str, loc: tuple, config: dict) -> _Place:
     if not key:
         return _Place(shown)
     spec = table.keys.get(rel[-1]) if rel else None
-    data = _table_data(config, shown)
+    data = table_data(config, shown)
     for alias in tables[shown].keys.values():  # reported under the alias the config used
         if alias.target != (alias.name,) and alias.target == tuple(rel) and alias.name in data:
             return _Place(shown, alias.name, alias, data[alias.name])

@@ -199,7 +199,7 @@ def parameter_rows(config: dict, source) -> list[list]:
     (`source(key)` says where it came from), else the model's default (source "default")."""
     rows = []
     for name in USED_TABLES:
-        table, given = cfg.schema()[name], cfg._table_data(config, name)
+        table, given = cfg.schema()[name], cfg.table_data(config, name)
         for key in table.keys.values():
             dotted, unit = f"{name}.{key.name}", key.unit if key.unit != "1" else ""
             if key.name not in given:
