@@ -77,8 +77,7 @@ def test_4dof_is_classified_as_3dof(request, paper, case, omega, motion):
         # a chaotic record of 100 periods can hold an intermittent batch that fails the settledness
         # test by chance (the 3dof and 4dof trajectories part at round-off); 400 do not
         periods = 400 if motion == "chaotic" else 100
-        # the sweeps' transient (500): over the response's default of 5000 the 4dof form's drift
-        # loosens δ (test below)
+        # the sweeps' transient (500); the response's default of 5000 is the test below
         ds = gd.simulate(
             s, omega=omega, transient=500, periods=periods, samples_per_period=0, initial_state=y0
         )
@@ -200,12 +199,6 @@ def test_map_judges_settledness_in_natural_time_too(reducer):
     assert int(m.settled.values.ravel()[0]) == int(s.settled.values.ravel()[0]) == 0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="4dof drift: the rigid-body coordinates s1, s2 grow by the same amount each period, and "
-    "the error control's rtol·|s| loosens δ = f(s1, s2, …) as they grow; after 5000 periods the P-2 "
-    "section points scatter beyond the period tolerance",
-)
 def test_the_4dof_form_keeps_its_class_over_a_long_transient(paper):
     """The P-2 orbit at Ω = 0.96 after the response's default transient (5000 periods): the 3dof
     form says P-2, settled; the 4dof form should say the same."""

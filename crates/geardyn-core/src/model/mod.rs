@@ -207,6 +207,12 @@ pub trait Form<const N: usize>: Copy + Default + Send + Sync {
     /// coordinates of [`Form::reduce`] (the neutral ones have exponent 0 whatever the motion).
     #[inline]
     fn remove_neutral(_v: &mut [f64; N]) {}
+    /// The sizes the relative tolerance of each component is taken of ([`OdeSystem::magnitudes`]):
+    /// |yᵢ|, except where a form keeps a neutral rigid-body rotation that drifts.
+    #[inline(always)]
+    fn magnitudes(y: &[f64; N]) -> [f64; N] {
+        y.map(f64::abs)
+    }
 }
 
 /// Powers at one instant (dimensionless, per m_e): d(energy)/dτ = load + te + parametric −
@@ -357,6 +363,16 @@ impl Form<8> for Bearing4 {
             v[s1] -= v[s2];
             v[s2] = 0.0;
         }
+    }
+    // s1, s2 and their rates carry the rigid-body rotation, which grows without bound (its rate
+    // too, with friction) and does not act: relative to |s1|, |s2| the error allowed on
+    // s1 − s2, hence on δ, would grow with it. Their tolerance is taken of |s1 − s2| (|s1' − s2'|),
+    // the relative rotation δ contains: δ is held as in the 3-DOF form, however far s1, s2 drift
+    // (docs/model.md §5.4).
+    #[inline(always)]
+    fn magnitudes(y: &[f64; 8]) -> [f64; 8] {
+        let (rot, rate) = ((y[2] - y[3]).abs(), (y[6] - y[7]).abs());
+        [y[0].abs(), y[1].abs(), rot, rot, y[4].abs(), y[5].abs(), rate, rate]
     }
 }
 
@@ -523,6 +539,11 @@ impl<const N: usize, F: Form<N>> OdeSystem<N> for GearModel<'_, F> {
     fn rhs(&self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
         let c = self.contact(t, y);
         F::accelerations(self.params, y, &c, dy);
+    }
+
+    #[inline(always)]
+    fn magnitudes(&self, y: &[f64; N]) -> [f64; N] {
+        F::magnitudes(y)
     }
 }
 

@@ -364,8 +364,9 @@ const GL5: [(f64, f64); 5] = [
 const TURN_TOL: f64 = 1e-6;
 
 /// The grazing band of a step (docs/model.md §5.5): this many times δ's tolerance scale
-/// Σ |DELTA_i|·(atol + rtol·|y_i|). Within it the interpolant cannot tell a shallow dip across a
-/// surface from a near miss: the dense output's own error, against the exact flow of the linear
+/// Σ |DELTA_i|·(atol + rtol·m_i), m the form's magnitudes (|y_i|, but for the 4dof rotation:
+/// §5.4). Within it the interpolant cannot tell a shallow dip across a surface from a near miss:
+/// the dense output's own error, against the exact flow of the linear
 /// contact motion, is up to 1.4 (DOP853) and 0.23 (DOPRI5) of that scale at rtol 1e-8, 5.9 and
 /// 0.24 at 1e-12, 7.5 and 0.28 at 1e-14 (`the_dense_output_is_within_the_grazing_band`: DOP853's 7th-order dense
 /// output loses on its 8th-order steps as the tolerance tightens); the band is three times the
@@ -463,6 +464,9 @@ struct EndValues<const N: usize> {
     te_accel: f64,
     /// Σ |DELTA_i y_i|: the magnitude δ is summed from (its round-off scales with it).
     mag: f64,
+    /// Σ |DELTA_i|·m_i(y), m the form's tolerance magnitudes: δ's tolerance is rtol times this
+    /// plus atol Σ |DELTA_i| (the 4dof form's drifting rotation is not in it; in `mag` it is).
+    tol_mag: f64,
 }
 
 /// Steps are at most `cap` long until `until` (in the current smooth interval): the re-integration
@@ -718,16 +722,18 @@ where
         let (interval, u) = (self.model.interval, self.model.phase(t));
         let [e, de_du, dde_du] = self.model.mesh.te_jet(interval, u);
         let rate = self.model.phase_rate();
-        let (mut d, mut v, mut mag) = (0.0, 0.0, 0.0);
+        let m = F::magnitudes(y);
+        let (mut d, mut v, mut mag, mut tol_mag) = (0.0, 0.0, 0.0, 0.0);
         for i in 0..N {
             d += F::DELTA[i] * y[i];
             v += F::DDELTA[i] * y[i];
             mag += (F::DELTA[i] * y[i]).abs();
+            tol_mag += F::DELTA[i].abs() * m[i];
         }
         let period = self.model.period_index;
         let (te_rate, te_accel) = (de_du * rate, dde_du * rate * rate);
         let (delta, ddelta) = (d - e, v - te_rate);
-        EndValues { t, period, interval, y: *y, delta, ddelta, te: e, te_rate, te_accel, mag }
+        EndValues { t, period, interval, y: *y, delta, ddelta, te: e, te_rate, te_accel, mag, tol_mag }
     }
 
     /// The first contact change inside the last step and the mode after it, or a grazing to
@@ -760,8 +766,9 @@ where
     }
 
     /// The tolerances of the last step's scan (see the constants): the band is GRAZING_FACTOR ×
-    /// δ's tolerance scale, Σ |DELTA_i| atol + rtol (Σ |DELTA_i y_i| at both ends) (≥ Σ |DELTA_i|
-    /// (atol + rtol·max |y_i|)), narrowed for the shorter steps of a re-integration; none (the
+    /// δ's tolerance scale, Σ |DELTA_i| atol + rtol (Σ |DELTA_i| m_i at both ends) (≥ Σ |DELTA_i|
+    /// (atol + rtol·max m_i), m the magnitudes the error control takes rtol of: |y_i|, but for
+    /// the 4dof form's rotation), narrowed for the shorter steps of a re-integration; none (the
     /// interpolant decides) for a method without error control or past `MAX_REFINE` nested
     /// re-integrations.
     fn scan_tolerance(&self, start: &EndValues<N>, end: &EndValues<N>) -> Tolerance {
@@ -773,7 +780,7 @@ where
                 // re-integrated steps are REFINE_SPLIT^level times shorter: their interpolants
                 // that many times to the power order + 1 more accurate
                 let sharper = REFINE_SPLIT.powi(-((St::DENSE_ORDER as i32 + 1) * level as i32));
-                GRAZING_FACTOR * weights.mul_add(atol, rtol * (start.mag + end.mag)) * sharper
+                GRAZING_FACTOR * weights.mul_add(atol, rtol * (start.tol_mag + end.tol_mag)) * sharper
             }
             _ => 0.0,
         };

@@ -95,6 +95,17 @@ macro_rules! tangent_form {
                 <$f as Form<$n>>::external_powers(p, &x, c)
             }
 
+            // the state's sizes are its form's; the tangent vectors, renormalised every period,
+            // do not drift
+            #[inline(always)]
+            fn magnitudes(y: &[f64; $m]) -> [f64; $m] {
+                let mut x = [0.0; $n];
+                x.copy_from_slice(&y[..$n]);
+                let mut m = y.map(f64::abs);
+                m[..$n].copy_from_slice(&<$f as Form<$n>>::magnitudes(&x));
+                m
+            }
+
             fn apply_saltation(y: &mut [f64; $m], f_minus: &[f64; $m], f_plus: &[f64; $m], ddelta: f64) {
                 // Φ⁺ = (I + (f⁺ − f⁻) ∇δᵀ / δ') Φ⁻, column by column
                 for j in 0..$k {

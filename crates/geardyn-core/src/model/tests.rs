@@ -319,6 +319,53 @@ fn three_and_four_dof_forms_agree() {
     }
 }
 
+/// The 4-DOF form's rigid-body rotation drifts (with friction, quadratically: |s| ≈ 1.5e5 after
+/// 3000 periods here, started as the bindings start it from a 3-DOF state) and does not act.
+/// Neither the drift nor a common rotation of the start (1e6 on s1, s2, 100 on their rates) may
+/// loosen δ's tolerance: δ(t) stays the 3-DOF one, and the work stays that of the 3-DOF run,
+/// with no grazing re-integrations it does not make. (δ's tolerance scale, and the grazing band
+/// it sets, were rtol·(|s1| + |s2| + …): 11 942 re-integrations and 2.4× the steps after 3000
+/// periods, 240 and 5× the steps from the rotated start.)
+#[test]
+fn the_4dof_forms_drift_does_not_loosen_delta() {
+    let sys = friction_system();
+    let omega = 0.71; // P-1 with a contact loss and an impact every period
+    let settle = Options { transient: 300, ..Options::default() };
+    let o = simulate(
+        &mut GearModel::<Bearing3>::new(&sys, omega).unwrap(),
+        &[0.0, 0.0, 1.2, 0.0, 0.0, 0.0],
+        &settle,
+    );
+    let y3: [f64; 6] = o.unwrap().final_state.try_into().unwrap();
+    let as_4dof = |c: f64, w: f64| [y3[0], y3[1], y3[2] + c, c, y3[3], y3[4], y3[5] + w, w];
+    let run = |transient: u64, y4: [f64; 8]| {
+        let opts = Options { transient, periods: 4, samples_per_period: 32, ..Options::default() };
+        let o3 = simulate(&mut GearModel::<Bearing3>::new(&sys, omega).unwrap(), &y3, &opts).unwrap();
+        let o4 = simulate(&mut GearModel::<Bearing4>::new(&sys, omega).unwrap(), &y4, &opts).unwrap();
+        let d = o3.sample_obs.chunks(7).zip(o4.sample_obs.chunks(7)).map(|(a, b)| (a[0] - b[0]).abs());
+        (d.fold(0.0, f64::max), o3, o4)
+    };
+    for (transient, c, w) in [(3000, 0.0, 0.0), (20, 1e6, 100.0)] {
+        let (d, o3, o4) = run(transient, as_4dof(c, w));
+        let (steps3, steps4) = (o3.stats.steps as f64, o4.stats.steps as f64);
+        eprintln!(
+            "{transient} periods from s += {c:e}, s' += {w}: |s1| = {:e}, max |δ4 − δ3| = {d:e}, steps {steps4} \
+             (3dof {steps3}), grazings {} (3dof {})",
+            o4.final_state[2].abs(),
+            o4.grazings,
+            o3.grazings
+        );
+        assert!(o4.final_state[2].abs() > 1e5, "the rotation must have drifted: {:?}", o4.final_state);
+        assert!(o3.event_counts[0] > 0, "exercise contact losses");
+        assert!(d < 1e-7, "{d:e}");
+        assert_eq!(o4.grazings, o3.grazings);
+        assert!(steps4 < 1.2 * steps3, "{steps4} steps, 3dof {steps3}");
+    }
+    // the tolerance magnitudes do not see a common rotation (but its round-off)
+    let (m0, m1) = (Bearing4::magnitudes(&as_4dof(0.0, 0.0)), Bearing4::magnitudes(&as_4dof(1e6, 100.0)));
+    assert!(m0.iter().zip(&m1).all(|(a, b)| (a - b).abs() < 1e-9), "{m0:?} {m1:?}");
+}
+
 #[test]
 fn forced_failure_reports_time_and_state() {
     let p = params(0.1, 0.1, 0.15);

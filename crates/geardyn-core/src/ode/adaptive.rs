@@ -69,14 +69,16 @@ pub struct Trial<'a, const N: usize> {
 }
 
 impl<const N: usize> Trial<'_, N> {
-    /// The error scale of each component, atol + rtol·max(|y_old,i|, |y_new,i|): the attempt is
+    /// The error scale of each component, atol + rtol·max(mᵢ(y_old), mᵢ(y_new)) with m the
+    /// system's [`magnitudes`](OdeSystem::magnitudes) (|yᵢ| by default): the attempt is
     /// accepted when its error estimates are within these in the method's norm.
     #[inline(always)]
-    pub fn error_scales(&self, yn: &[f64; N]) -> [f64; N] {
+    pub fn error_scales<S: OdeSystem<N> + ?Sized>(&self, sys: &S, yn: &[f64; N]) -> [f64; N] {
         let Tolerances { rtol, atol } = self.tol;
+        let (m0, m1) = (sys.magnitudes(self.y), sys.magnitudes(yn));
         let mut sc = [0.0; N];
         for i in 0..N {
-            sc[i] = atol + rtol * self.y[i].abs().max(yn[i].abs());
+            sc[i] = atol + rtol * m0[i].max(m1[i]);
         }
         sc
     }
@@ -364,10 +366,11 @@ pub(crate) fn initial_step<const N: usize, S: OdeSystem<N> + ?Sized>(
     let n = N as f64;
     let mut sk = [0.0; N];
     let (mut dnf, mut dny) = (0.0, 0.0);
+    let m = sys.magnitudes(y);
     for i in 0..N {
-        sk[i] = tol.atol + tol.rtol * y[i].abs();
+        sk[i] = tol.atol + tol.rtol * m[i];
         dnf += (f0[i] / sk[i]).powi(2);
-        dny += (y[i] / sk[i]).powi(2);
+        dny += (m[i] / sk[i]).powi(2);
     }
     let (dnf, dny) = ((dnf / n).sqrt(), (dny / n).sqrt());
     let mut h = if dnf <= 1e-5 || dny <= 1e-5 { 1e-6 } else { 0.01 * dny / dnf };
@@ -504,6 +507,7 @@ mod tests {
         non_finite_rhs_or_state_is_an_error,
         invalid_configuration_is_refused,
         h_max_is_respected,
+        magnitudes_set_what_rtol_is_relative_to,
     );
 
     /// Global error at t = 10 against the exact solution, rtol = atol = 10^−k: below 100·rtol
@@ -714,6 +718,47 @@ mod tests {
             assert!(st.last_step() <= 0.01 * LANDING_STRETCH);
         }
         assert!(st.stats().steps >= 100);
+    }
+
+    /// The decay x' = −x carried 1e6 off (y = x + 1e6): rtol of |y| allows an error 1e6 times
+    /// larger than rtol of |x|, so the run takes a fraction of the steps and loses the accuracy;
+    /// a system that says its size is |y − 1e6| (`magnitudes`) gets the plain decay's steps and
+    /// accuracy (to the offset's round-off, 1e-10).
+    fn magnitudes_set_what_rtol_is_relative_to<F: Method>() {
+        const OFFSET: f64 = 1e6;
+        struct Offset(bool);
+        impl OdeSystem<1> for Offset {
+            fn rhs(&self, _t: f64, y: &[f64; 1], dy: &mut [f64; 1]) {
+                dy[0] = OFFSET - y[0];
+            }
+            fn magnitudes(&self, y: &[f64; 1]) -> [f64; 1] {
+                [if self.0 { y[0] - OFFSET } else { y[0] }.abs()]
+            }
+        }
+        let tol = 1e-8;
+        let mut plain = adaptive::<1, F::M1>(tol, tol);
+        plain.reset(&Decay, 0.0, &[1.0]);
+        while plain.t() < 10.0 {
+            plain.step(&Decay, 10.0).unwrap();
+        }
+        let plain_steps = plain.stats().steps;
+        for own in [false, true] {
+            let sys = Offset(own);
+            let mut st = adaptive::<1, F::M1>(tol, tol);
+            st.reset(&sys, 0.0, &[1.0 + OFFSET]);
+            while st.t() < 10.0 {
+                st.step(&sys, 10.0).unwrap();
+            }
+            let err = (st.y()[0] - OFFSET - (-10f64).exp()).abs();
+            let steps = st.stats().steps;
+            eprintln!("own magnitudes {own}: {steps} steps (plain {plain_steps}), error {err:e}");
+            if own {
+                assert!(steps.abs_diff(plain_steps) <= 1, "{steps} vs {plain_steps}");
+                assert!(err < 100.0 * tol, "{err:e}");
+            } else {
+                assert!(steps < plain_steps / 2 && err > 100.0 * tol, "{steps} steps, error {err:e}");
+            }
+        }
     }
 
     /// The controller's constants in log₂ form are the documented safety factor and 1e-4 floor.

@@ -317,7 +317,7 @@ impl<const N: usize> RkScheme<N> for Dp853<N> {
         // of squared scaled estimates; `probe` is NaN iff some y_new is not finite.
         let e5 = weighted(1.0, &k, &E5);
         let e3 = weighted(1.0, &k, &E3);
-        let sc = at.error_scales(&yn);
+        let sc = at.error_scales(sys, &yn);
         let (mut r5, mut r3, mut probe) = ([0.0; N], [0.0; N], 0.0);
         for i in 0..N {
             let inv_s = 1.0 / sc[i];

@@ -119,7 +119,7 @@ impl<const N: usize> RkScheme<N> for Dp54 {
         // Squared RMS error norm (its square root is never needed on the accepting path);
         // `probe` is NaN iff some y_new is not finite (a non-finite stage derivative shows
         // up in the error terms or in y_new, so an accepted k7 is finite).
-        let sc = at.error_scales(&yn);
+        let sc = at.error_scales(sys, &yn);
         let (mut r2, mut probe) = ([0.0; N], 0.0);
         for i in 0..N {
             let ei = hs * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);

@@ -123,6 +123,16 @@ use crate::error::{Error, Failure, Result};
 pub trait OdeSystem<const N: usize> {
     /// Right-hand side dy/dt = f(t, y) in the system's current mode.
     fn rhs(&self, t: f64, y: &[f64; N], dy: &mut [f64; N]);
+
+    /// The size of each component that its relative tolerance is relative to: the error
+    /// control accepts an error in yᵢ of about atol + rtol·magnitudesᵢ(y). Default |yᵢ|. A
+    /// system with components whose absolute size nothing depends on — coordinates that drift
+    /// together while only their differences act (the 4dof form's rigid-body rotation) — gives
+    /// the size of what does act instead, so that a drift does not loosen its accuracy.
+    #[inline(always)]
+    fn magnitudes(&self, y: &[f64; N]) -> [f64; N] {
+        y.map(f64::abs)
+    }
 }
 
 /// Adapter: any `Fn(t, &y, &mut dy)` closure is a system (tests, small examples).
@@ -141,10 +151,16 @@ impl<const N: usize, T: OdeSystem<N> + ?Sized> OdeSystem<N> for &T {
     fn rhs(&self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
         (**self).rhs(t, y, dy)
     }
+
+    #[inline(always)]
+    fn magnitudes(&self, y: &[f64; N]) -> [f64; N] {
+        (**self).magnitudes(y)
+    }
 }
 
 /// Error tolerances of the adaptive method: component i is accepted when its local error
-/// estimate is below `atol + rtol·max(|y_old,i|, |y_new,i|)` in the RMS sense.
+/// estimate is below `atol + rtol·max(m_i(y_old), m_i(y_new))` in the method's norm, m the
+/// system's [`magnitudes`](OdeSystem::magnitudes) (|y_i| unless it says otherwise).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Tolerances {
     /// Relative tolerance, in [1e-14, 1e-1] (below 1e-14 round-off dominates the error estimate).
@@ -609,6 +625,9 @@ pub(crate) mod test_systems {
         fn rhs(&self, t: f64, y: &[f64; N], dy: &mut [f64; N]) {
             self.1.set(self.1.get() + 1);
             self.0.rhs(t, y, dy)
+        }
+        fn magnitudes(&self, y: &[f64; N]) -> [f64; N] {
+            self.0.magnitudes(y)
         }
     }
 
