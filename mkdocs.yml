@@ -36,6 +36,7 @@ nav:
   - Command line: cli.md
   - Configuration reference: config.md
   - Frequency response: frequency.md
+  - Basins of attraction: basins.md
   - The paper reproduced: paper.md
   - Theory:
       - The model: model.md

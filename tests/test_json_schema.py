@@ -25,6 +25,7 @@ RUNS = {
     "damage": ["damage", "--crack-depth", "0,0.001", "--transient", "1", "--revolutions", "1"],
     "calibrate": ["calibrate", "--budget", "1", "--popsize", "1"],
     "compare": ["compare", "chen2026", "ks1991", "--what", "tvms"],
+    "basins": ["basins", "--preset", "ks1991", "--omega", "0.7", "--resolution", "6"],
 }
 
 #: Quantities with a unit that a summary must name with its unit suffix (…_m, …_N, …_N_per_m).

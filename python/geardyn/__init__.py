@@ -6,11 +6,13 @@ backlash integrated as the piecewise-smooth system it is, and the analyses built
 
 from geardyn._core import GeardynError, IntegrationError
 from geardyn._core import __version__ as _core_version
+from geardyn.analysis.basins import basins
 from geardyn.analysis.frequency import frequency_response
 from geardyn.analysis.maps import open_map, parameter_map
 from geardyn.analysis.sweep import bifurcation
 from geardyn.config import load_config
 from geardyn.engine.simulate import simulate  # noqa: E402  (the function shadows its module name)
+from geardyn.figures.basins import plot_basins
 from geardyn.figures.maps import plot_parameter_map
 from geardyn.model.geometry import Gear, GearPair
 from geardyn.model.stiffness import (
@@ -45,10 +47,12 @@ __all__ = [
     "Spall",
     "TVMSVariant",
     "TipRelief",
+    "basins",
     "bifurcation",
     "damaged_mesh",
     "open_map",
     "parameter_map",
+    "plot_basins",
     "plot_parameter_map",
     "fourier_fit",
     "frequency_response",

@@ -19,7 +19,7 @@ import warnings
 
 import typer
 
-from geardyn.cli import dynamics, replot, stiffness, studies, sweeps
+from geardyn.cli import basins, dynamics, replot, stiffness, studies, sweeps
 from geardyn.cli import map as parameter_map
 from geardyn.cli.app import (
     _INTERRUPT_REPORTED,
@@ -32,7 +32,7 @@ from geardyn.cli.app import (
 )
 
 #: The modules whose subcommands register on `app` as they are imported.
-COMMAND_MODULES = (stiffness, dynamics, sweeps, replot, studies, parameter_map)
+COMMAND_MODULES = (stiffness, dynamics, sweeps, replot, studies, parameter_map, basins)
 
 #: The subcommands in the order `geardyn --help` lists them (docs/cli.md follows it, with the
 #: examples of cli/reference.py): not the modules' order, tvms and damage share cli/stiffness.py.
@@ -50,6 +50,7 @@ HELP_ORDER = (
     "orbit",
     "continue",
     "map",
+    "basins",
 )
 
 # a subcommand missing from HELP_ORDER fails here, at import

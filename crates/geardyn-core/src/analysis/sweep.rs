@@ -246,7 +246,10 @@ where
         error: None,
         failure: 0,
     };
-    let record = Record { period: model.period(), transient: opts.sim.transient };
+    // a run that goes on from where an earlier one of the same trajectory stopped (start_period
+    // periods in) has been moving that long before its own transient: the settledness checks
+    // count it
+    let record = Record { period: model.period(), transient: opts.sim.start_period + opts.sim.transient };
     let mut p = Point { value, strobe, batches: out.batches, record };
     p.assess::<N, F>(None, &opts.classify);
     Ok(p)
@@ -956,6 +959,38 @@ mod tests {
         }
         assert!(exponents > 0, "no point exercised the Lyapunov phase");
     }
+
+    /// A run continued from where its trajectory stopped (start_period > 0) counts the periods
+    /// before it as transient: from the same state, the record is settled with start_period
+    /// covering the decay, and not without (the transient of 0 periods is too short).
+    #[test]
+    fn a_continued_run_counts_its_earlier_periods_as_transient() {
+        // heavily loaded, lightly forced: P-1 in contact, reached long before the record
+        let sys = System::new(params(0.5, 0.1, 0.05), rectangular_mesh(1.2, 0.8, 0.6456)).unwrap();
+        let mut o = SweepOptions {
+            sim: Options { transient: 200, periods: 16, ..Options::default() },
+            section: Section::Stroboscopic,
+            continuation: false,
+            chain_length: 1,
+            warmup: 0,
+            lyapunov_periods: 0,
+            classify: ClassifyOptions { decay_rate: 0.05, ..ClassifyOptions::default() },
+            max_section_points: 64,
+            threads: 1,
+            chains: None,
+        };
+        let first = sweep_point::<6, 12, Bearing3>(&sys, 0.5, &[0.0; 6], &o).unwrap();
+        assert_eq!(first.motion, Motion::Periodic(1));
+        assert!(matches!(first.settled, Settled::Yes), "{:?}", first.settled);
+        o.sim.transient = 0;
+        let y: [f64; 6] = first.final_state.as_slice().try_into().unwrap();
+        let fresh = sweep_point::<6, 12, Bearing3>(&sys, 0.5, &y, &o).unwrap();
+        assert!(matches!(fresh.settled, Settled::No(_) | Settled::Unknown(_)), "{:?}", fresh.settled);
+        o.sim.start_period = 216;
+        let continued = sweep_point::<6, 12, Bearing3>(&sys, 0.5, &y, &o).unwrap();
+        assert!(matches!(continued.settled, Settled::Yes), "{:?}", continued.settled);
+    }
+
     fn bits(v: &[f64]) -> Vec<u64> {
         v.iter().map(|x| x.to_bits()).collect()
     }

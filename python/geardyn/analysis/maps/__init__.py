@@ -25,9 +25,9 @@ resume), `reading` (`open_map`), `executors` (local threads, Dask) and `driver`
 """
 
 from geardyn.analysis.maps.axes import _apply, axis_names, checked_axes
-from geardyn.analysis.maps.chunks import compute_chunk
-from geardyn.analysis.maps.driver import parameter_map
-from geardyn.analysis.maps.executors import _Dask
+from geardyn.analysis.maps.chunks import cached_system, compute_chunk
+from geardyn.analysis.maps.driver import drive_chunks, parameter_map
+from geardyn.analysis.maps.executors import _Dask, _executor
 from geardyn.analysis.maps.plan import CHUNK_PERIODS, MIN_CHUNKS, MapPlan, plan_map
 from geardyn.analysis.maps.reading import map_section_unit, not_settled, open_map
 from geardyn.analysis.maps.store import DamagedStore
@@ -53,9 +53,12 @@ __all__ = [
     "MapPlan",
     "_Dask",
     "_apply",
+    "_executor",
     "axis_names",
+    "cached_system",
     "checked_axes",
     "compute_chunk",
+    "drive_chunks",
     "map_section_unit",
     "not_settled",
     "open_map",

@@ -24,8 +24,9 @@ _SYSTEMS_LOCK = threading.Lock()
 _SYSTEMS_MAX = 2048
 
 
-def _system(plan: MapPlan, changes: tuple[tuple[str, float], ...]) -> GearBearingSystem:
-    """The system at these axis values with its core built: once per process (LRU cache)."""
+def cached_system(plan, changes: tuple[tuple[str, float], ...] = ()) -> GearBearingSystem:
+    """The system of a plan (anything with `system_json`: a map's, a basin map's) at these axis
+    values with its core built: once per process (LRU cache)."""
     key = (plan.system_json, changes)
     with _SYSTEMS_LOCK:
         if key in _SYSTEMS:
@@ -48,7 +49,7 @@ def _run(plan: MapPlan, fixed: tuple[tuple[str, float], ...], a: int, b: int, th
     length = opts["chain_length"]
     name = plan.dims[plan.chain_dim]
     if name == "omega":
-        s = _system(plan, fixed)
+        s = cached_system(plan, fixed)
         models, omegas = [s.core] * n, list(plan.values[plan.chain_dim])
         y0, scale = s.static_state(), np.full(b - a, s.scale_length)
     else:
@@ -56,10 +57,10 @@ def _run(plan: MapPlan, fixed: tuple[tuple[str, float], ...], a: int, b: int, th
         # warm-up); the core never reads the other points, which hold a placeholder
         first = a - opts["warmup"] if opts["continuation"] and a > 0 else a
         axis = plan.values[plan.chain_dim]
-        used = {i: _system(plan, (*fixed, (name, axis[i]))) for i in range(max(0, first), b)}
+        used = {i: cached_system(plan, (*fixed, (name, axis[i]))) for i in range(max(0, first), b)}
         models = [used.get(i, used[a]).core for i in range(n)]
         omegas = [plan.omega] * n
-        y0 = _system(plan, (*fixed, (name, axis[0]))).static_state()
+        y0 = cached_system(plan, (*fixed, (name, axis[0]))).static_state()
         scale = np.array([used[i].scale_length for i in range(a, b)])
     chains = (a // length, -(-b // length))
     raw = _core.sweep_points(models, omegas, y0.tolist(), plan.options.with_(threads=threads, chains=chains))

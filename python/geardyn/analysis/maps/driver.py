@@ -26,8 +26,11 @@ from geardyn.io.outdir import lock_store
 from geardyn.model.system import GearBearingSystem
 
 
-def _drive(plan, runner, sink, todo, retries, progress, done_before) -> tuple[list[int], dict, dict]:
-    """Submit every chunk, write each as it completes; resubmit failed ones up to `retries`."""
+def drive_chunks(plan, runner, sink, todo, retries, progress, done_before) -> tuple[list[int], dict, dict]:
+    """Submit every chunk of `todo` to `runner` (an executor), hand each result to
+    `sink.write(chunk, slices, result)` as it completes, resubmit failed ones up to `retries`;
+    `plan` needs n_chunks, chunk_slices, dims and values (a map's, a basin map's). Returns the
+    chunks computed, the points' errors by their coordinates and the workers per chunk."""
     results: queue.Queue = queue.Queue()
     pending: dict[int, Any] = {}
     attempts: dict[int, int] = {}
@@ -175,7 +178,7 @@ def parameter_map(
         t0 = time.perf_counter()
         if progress is not None:
             progress(len(done), plan.n_chunks)
-        computed, errors, workers = _drive(plan, runner, sink, todo, retries, progress, len(done))
+        computed, errors, workers = drive_chunks(plan, runner, sink, todo, retries, progress, len(done))
     ds = _with_motion(sink.ds) if store is None else open_map(store)
     ds.attrs.update(
         {
