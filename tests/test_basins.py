@@ -177,7 +177,9 @@ def test_a_point_that_cannot_settle_is_labelled_so(ks):
 def test_cli_basins_json_and_files(tmp_path):
     out = tmp_path / "b"
     cmd = [sys.executable, "-m", "geardyn", "basins", "--preset", "ks1991", "--omega", "0.7"]
-    r = subprocess.run([*cmd, "--resolution", "12", "--out", str(out), "--json"], capture_output=True, text=True)
+    r = subprocess.run(
+        [*cmd, "--resolution", "12", "--out", str(out), "--json"], capture_output=True, text=True
+    )
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
     assert [a["motion"] for a in s["attractors"]] == ["P-1", "P-1"]
@@ -185,7 +187,9 @@ def test_cli_basins_json_and_files(tmp_path):
     assert {"basins.nc", "basins.png", "attractors.csv", "basins.json"} <= set(s["files"])
     again = subprocess.run([*cmd, "--resolution", "12", "--out", str(out)], capture_output=True, text=True)
     assert again.returncode == 0, again.stderr  # a finished map is replaced by a rerun
-    bad = subprocess.run([*cmd, "--axis", "delta=0:1:4", "--out", str(tmp_path / "c")], capture_output=True, text=True)
+    bad = subprocess.run(
+        [*cmd, "--axis", "delta=0:1:4", "--out", str(tmp_path / "c")], capture_output=True, text=True
+    )
     assert bad.returncode == 2 and "--axis: give two" in bad.stderr
     assert not (tmp_path / "c").exists()
 

@@ -9,6 +9,9 @@ import numpy as np
 
 #: Points of an aperiodic record kept to compare it by (its last ones).
 CLOUD_POINTS = 256
+#: The share of each cloud's points that must lie near the other's for two aperiodic records to
+#: be one attractor (a chaotic record of a few hundred points covers its attractor sparsely).
+CLOUD_SHARE = 0.25
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,11 +39,12 @@ def of_record(code: int, section: np.ndarray, final_state: np.ndarray, point: in
 
 def same(a: Attractor, b: Attractor, match_tol: float, cloud_tol: float) -> bool:
     """Whether two records are on one attractor. Periodic: every section point of each within
-    match_tol of one of the other's (whatever period each record was classified with), per coordinate, relative to the two
-    cycles' extent (at least 1, as the period test of the classification). Aperiodic (any two
-    aperiodic classes: quasi-periodic and chaotic records of one set can be told apart only by
-    their exponents): in the (δ, δ′) plane, at least half the points of each within cloud_tol of
-    the union's extent of a point of the other."""
+    match_tol of one of the other's (whatever period each record was classified with), per
+    coordinate, relative to the two cycles' extent (at least 1, as the period test of the
+    classification). Aperiodic (any two aperiodic classes: quasi-periodic and chaotic records
+    of one set can be told apart only by their exponents): in the (δ, δ′) plane, at least
+    CLOUD_SHARE of the points of each within cloud_tol of the union's extent of a point of the
+    other."""
     if a.periodic != b.periodic:
         return False
     both = np.vstack([a.points, b.points])
@@ -54,7 +58,7 @@ def same(a: Attractor, b: Attractor, match_tol: float, cloud_tol: float) -> bool
     pa, pb = a.points[:, :2] / scale, b.points[:, :2] / scale
     dist = np.sqrt(((pa[:, None, :] - pb[None, :, :]) ** 2).sum(axis=2))
     near = dist <= cloud_tol
-    return bool(near.any(axis=1).mean() >= 0.5 and near.any(axis=0).mean() >= 0.5)
+    return bool(near.any(axis=1).mean() >= CLOUD_SHARE and near.any(axis=0).mean() >= CLOUD_SHARE)
 
 
 def index_in(found: list[Attractor], a: Attractor, match_tol: float, cloud_tol: float) -> int:
@@ -64,3 +68,26 @@ def index_in(found: list[Attractor], a: Attractor, match_tol: float, cloud_tol: 
             return k
     found.append(a)
     return len(found) - 1
+
+
+#: Section points at the end of a record that must all lie near an attractor for the record to
+#: be captured by it (before it settles on its own).
+CAPTURE_POINTS = 8
+
+
+def captured_by(found: list[Attractor], section: np.ndarray, capture_tol: float) -> int | None:
+    """The index of the periodic attractor in `found` whose cycle the last CAPTURE_POINTS section
+    points of a record all lie within capture_tol of (per coordinate, relative to the cycle's
+    extent, at least 1), the last no farther than the first: a trajectory that close to a stable
+    orbit, and not leaving it, converges onto it. None if no attractor holds it."""
+    if len(section) < CAPTURE_POINTS:
+        return None
+    tail = section[-CAPTURE_POINTS:]
+    for k, a in enumerate(found):
+        if not a.periodic:
+            continue
+        scale = np.maximum(np.ptp(a.points, axis=0), 1.0)
+        d = np.min(np.max(np.abs(tail[:, None, :] - a.points[None, :, :]) / scale, axis=2), axis=1)
+        if np.all(d <= capture_tol) and d[-1] <= d[0]:
+            return k
+    return None

@@ -114,6 +114,11 @@ def basin_dataset(
                 {"units": "mesh periods", "long_name": "integrated"},
             ),
             "steps": (dims, data["steps"].reshape(shape), {"units": "1"}),
+            "captured": (
+                dims,
+                data["captured"].reshape(shape),
+                {"long_name": "labelled on reaching a known periodic attractor, before settling itself"},
+            ),
             "record_motion_code": (
                 dims,
                 data["motion_code"].reshape(shape),
@@ -133,6 +138,7 @@ def basin_dataset(
         "aperiodic_after": plan.aperiodic_after,
         "match_tol": plan.match_tol,
         "cloud_tol": plan.cloud_tol,
+        "capture_tol": plan.capture_tol,
         "round_options": plain(plan.rounds[0]),
         **options,
     }

@@ -36,6 +36,7 @@ def basins(
     lyapunov_periods: int = BASIN_DEFAULTS["lyapunov_periods"],
     match_tol: float = BASIN_DEFAULTS["match_tol"],
     cloud_tol: float = BASIN_DEFAULTS["cloud_tol"],
+    capture_tol: float = BASIN_DEFAULTS["capture_tol"],
     rtol: float | None = None,
     atol: float | None = None,
     checkpoint: str | Path | None = None,
@@ -61,8 +62,11 @@ def basins(
     P-n motion at once, an aperiodic one only after `aperiodic_after` periods (a chaotic
     transient is not an attractor). Its attractor is then told apart from those already found
     (periodic: the same P-n cycle of section points within `match_tol` relative to their
-    extent; aperiodic: overlapping clouds in the (δ, δ′) plane within `cloud_tol`); a point that
-    never settles is labelled NOT_SETTLED (−1), a failed one FAILED (−2). Each attractor is then
+    extent; aperiodic: overlapping clouds in the (δ, δ′) plane within `cloud_tol`). A point whose
+    record ends within `capture_tol` of a periodic attractor found earlier in its chunk (its last
+    8 section points, not moving away) is labelled with it before it settles: it converges onto
+    that stable orbit (`captured`). A point that never settles is labelled NOT_SETTLED (−1), a
+    failed one FAILED (−2). Each attractor is then
     measured by its own run from the state where its first point settled: `attractor_transient`
     periods, then a record of `attractor_record` periods for its class, settledness,
     disengagement and back-side ratios, impact rate and DTE statistics (as the frequency
@@ -94,6 +98,7 @@ def basins(
         aperiodic_after=aperiodic_after,
         match_tol=match_tol,
         cloud_tol=cloud_tol,
+        capture_tol=capture_tol,
         rtol=rtol,
         atol=atol,
     )
@@ -120,7 +125,8 @@ def basins(
         for a in found
     ]
     chunks = [sink.chunks[k] for k in range(plan.n_chunks)]
-    data = {k: np.concatenate([c["data"][k] for c in chunks]) for k in ("periods", "steps", "motion_code")}
+    keys = ("periods", "steps", "motion_code", "captured")
+    data = {k: np.concatenate([c["data"][k] for c in chunks]) for k in keys}
     run = {
         "wall_time_s": time.perf_counter() - t0,
         "core_time_s": float(sum(c["wall_time_s"] for c in chunks)),

@@ -20,16 +20,18 @@ BASIN_DEFAULTS = {
     "resolution": 100,  # grid values per axis
     "record": 32,  # mesh periods of a point's round (SHORT_ROUNDS of them, then doubling)
     "max_periods": 2048,  # mesh periods a point may take to settle before it is "not settled"
-    "aperiodic_after": 256,  # mesh periods before an aperiodic record may count as settled
+    "aperiodic_after": 1024,  # mesh periods before an aperiodic record may count as settled
     "attractor_transient": 100,  # periods of each attractor's own run, before its record
     "attractor_record": 100,  # periods its ratios and DTE are measured over
     "lyapunov_periods": 200,  # periods of an aperiodic attractor's Lyapunov estimate
     "match_tol": 1e-3,  # periodic attractors are one when their section points agree this well
     "cloud_tol": 0.05,  # aperiodic ones when most points lie this close to the other's cloud
+    "capture_tol": 1e-2,  # a record ending this close to a known periodic attractor is on it
 }
 #: Coordinates of the plane besides the state's own: δ and δ′ (dimensionless: over b_c, and
 #: ′ = d/dτ with τ = ω_n t), set through the form's relative coordinate x and its rate.
 RELATIVE = ("delta", "delta_dot")
+ROUND_LYAPUNOV = 64  # periods of an aperiodic record's exponent in a round (after aperiodic_after)
 SHORT_ROUNDS = 8  # rounds of `record` periods before the rounds double
 CHUNK_POINTS = 256  # points per chunk: ≈ 1–5 s of core time, a unit of progress and resume
 
@@ -47,6 +49,7 @@ class BasinPlan:
     aperiodic_after: int
     match_tol: float
     cloud_tol: float
+    capture_tol: float
     fingerprint: str
 
     @property
@@ -132,6 +135,7 @@ def plan_basins(
     aperiodic_after: int = BASIN_DEFAULTS["aperiodic_after"],
     match_tol: float = BASIN_DEFAULTS["match_tol"],
     cloud_tol: float = BASIN_DEFAULTS["cloud_tol"],
+    capture_tol: float = BASIN_DEFAULTS["capture_tol"],
     rtol: float | None = None,
     atol: float | None = None,
 ) -> BasinPlan:
@@ -161,7 +165,7 @@ def plan_basins(
     record = _check_int("record", record, 8)
     max_periods = _check_int("max_periods", max_periods, record)
     aperiodic_after = _check_int("aperiodic_after", aperiodic_after, 0)
-    for name, v in (("match_tol", match_tol), ("cloud_tol", cloud_tol)):
+    for name, v in (("match_tol", match_tol), ("cloud_tol", cloud_tol), ("capture_tol", capture_tol)):
         if isinstance(v, bool) or not isinstance(v, int | float) or not 0 < v < 1:
             raise ValueError(f"{name} must be a number in (0, 1), got {v!r}")
     every = system.revolution_period  # a round must end where the excitation repeats
@@ -189,6 +193,9 @@ def plan_basins(
             continuation=False,
             chain_length=1,
             warmup=0,
+            # an aperiodic record is settled only with its exponent (a chaotic transient's
+            # statistics look stationary too): estimated once it may count
+            lyapunov_periods=ROUND_LYAPUNOV if t0 + r >= aperiodic_after else 0,
         )
         for r, t0 in zip(periods, before)
     )
@@ -204,6 +211,7 @@ def plan_basins(
         aperiodic_after,
         match_tol,
         cloud_tol,
+        capture_tol,
     )
     return BasinPlan(
         system_json,
@@ -217,5 +225,6 @@ def plan_basins(
         aperiodic_after,
         float(match_tol),
         float(cloud_tol),
+        float(capture_tol),
         key,
     )

@@ -11,7 +11,7 @@ import time
 import numpy as np
 
 import geardyn._core as _core
-from geardyn.analysis.basins.attractors import index_in, of_record
+from geardyn.analysis.basins.attractors import captured_by, index_in, of_record
 from geardyn.analysis.basins.plan import BasinPlan
 from geardyn.analysis.maps import cached_system
 
@@ -23,8 +23,10 @@ SETTLED = 1  # the core's settled code: the record's halves agree
 def compute_chunk(plan: BasinPlan, chunk: int, threads: int = 1) -> dict:
     """The points of one chunk: `data` (per point: `label`, the index of its attractor in
     `attractors`, or NOT_SETTLED / FAILED; `periods` integrated; `motion_code` of its last
-    record; `steps`), `attractors` (of this chunk, in the order first met), `errors` {index in
-    the chunk: message}, wall time, worker and version (as a map's chunk)."""
+    record; `steps`; `captured`: labelled because its record ended near a periodic attractor
+    found earlier in this chunk, before it settled itself), `attractors` (of this chunk, in the
+    order first met), `errors` {index in the chunk: message}, wall time, worker and version (as
+    a map's chunk)."""
     t0 = time.perf_counter()
     sl = plan.chunk_slices(chunk)[0]
     flat = np.arange(sl.start, sl.stop)
@@ -35,6 +37,7 @@ def compute_chunk(plan: BasinPlan, chunk: int, threads: int = 1) -> dict:
     code = np.zeros(m, dtype=np.int32)
     periods = np.zeros(m, dtype=np.int64)
     steps = np.zeros(m, dtype=np.int64)
+    captured = np.zeros(m, dtype=bool)
     errors: dict[int, str] = {}
     found = []
     todo = np.arange(m)
@@ -57,17 +60,27 @@ def compute_chunk(plan: BasinPlan, chunk: int, threads: int = 1) -> dict:
         for j, i in enumerate(todo):
             if raw["error"][j]:
                 label[i], errors[int(i)] = FAILED, str(raw["error"][j])
-            elif raw["settled"][j] == SETTLED and (
-                code[i] >= 1 or (code[i] < 0 and periods[i] >= plan.aperiodic_after)
-            ):
-                rows = raw["section"][j, : int(raw["section_count"][j])]
+                continue
+            rows = raw["section"][j, : int(raw["section_count"][j])]
+            aperiodic_ok = code[i] < 0 and periods[i] >= plan.aperiodic_after
+            if raw["settled"][j] == SETTLED and (code[i] >= 1 or aperiodic_ok):
                 a = of_record(int(code[i]), rows, state[i], int(flat[i]))
                 label[i] = index_in(found, a, plan.match_tol, plan.cloud_tol)
-            else:
+                continue
+            near = captured_by(found, rows, plan.capture_tol)  # an attractor this chunk found
+            if near is None:
                 keep.append(i)
+            else:
+                label[i], captured[i] = near, True
         todo = np.asarray(keep, dtype=np.int64)
     return {
-        "data": {"label": label, "motion_code": code, "periods": periods, "steps": steps},
+        "data": {
+            "label": label,
+            "motion_code": code,
+            "periods": periods,
+            "steps": steps,
+            "captured": captured,
+        },
         "attractors": found,
         "errors": errors,
         "wall_time_s": time.perf_counter() - t0,
