@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 import geardyn as gd
-from geardyn.analysis.basins import NOT_SETTLED, attractor_table, basins, merged, plan_basins
+from geardyn.analysis.basins import NOT_SETTLED, attractor_table, basins, merged, plan_basins, seeded
 from geardyn.io.presets import load_config, preset_path
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -114,7 +114,7 @@ def test_results_do_not_depend_on_threads_or_chunk_order(ks, bistable):
     np.testing.assert_array_equal(one.attractor.values, bistable.attractor.values)
     np.testing.assert_array_equal(one.attractor_representative_state, bistable.attractor_representative_state)
     # merging the chunks in grid order is what numbers the attractors: any completion order
-    plan = plan_basins(ks, OMEGA, {d: bistable[d].values for d in ("delta", "delta_dot")})
+    plan = seeded(plan_basins(ks, OMEGA, {d: bistable[d].values for d in ("delta", "delta_dot")}), 1)
     from geardyn.analysis.basins.points import compute_chunk
 
     chunks = {k: compute_chunk(plan, k) for k in reversed(range(plan.n_chunks))}
@@ -227,3 +227,11 @@ def test_records_on_one_orbit_are_one_attractor_whatever_period_they_showed():
     b = Attractor(-2, cloud[::-1] + 1e-3, cloud[0], 1)
     far = Attractor(-2, cloud + [10.0, 0.0, 0.0], cloud[-1], 2)
     assert same(a, b, 1e-3, 0.05) and not same(a, far, 1e-3, 0.05) and not same(a, p1, 1e-3, 0.05)
+
+
+def test_capture_labels_points_as_their_own_settling_does(ks, bistable):
+    # capture off (a tolerance no record meets): every point settles on its own
+    own = basins(ks, OMEGA, resolution=GRID, capture_tol=1e-14)
+    assert not own.captured.any() and bistable.captured.mean() > 0.5
+    np.testing.assert_array_equal(own.attractor.values, bistable.attractor.values)
+    assert own.periods.mean() > 2 * bistable.periods.mean()  # what capture saves

@@ -15,7 +15,7 @@ or a resumable checkpoint folder), `dataset` (the result) and `driver` (`basins`
 """
 
 from geardyn.analysis.basins.dataset import MEASURES, attractor_table
-from geardyn.analysis.basins.driver import basins, merged
+from geardyn.analysis.basins.driver import basins, merged, seeded
 from geardyn.analysis.basins.plan import (
     BASIN_DEFAULTS,
     CHUNK_POINTS,
@@ -39,4 +39,5 @@ __all__ = [
     "merged",
     "plan_basins",
     "plane_names",
+    "seeded",
 ]

@@ -4,6 +4,8 @@ the dataset."""
 
 from __future__ import annotations
 
+import dataclasses
+import os
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -13,7 +15,7 @@ import numpy as np
 
 from geardyn.analysis.basins.attractors import Attractor, index_in
 from geardyn.analysis.basins.dataset import basin_dataset
-from geardyn.analysis.basins.plan import BASIN_DEFAULTS, default_axis, plan_basins
+from geardyn.analysis.basins.plan import BASIN_DEFAULTS, coarse, default_axis, plan_basins
 from geardyn.analysis.basins.points import FAILED, compute_chunk
 from geardyn.analysis.basins.store import BasinSink
 from geardyn.analysis.intervals import parse_range
@@ -57,20 +59,22 @@ def basins(
     "start:stop:count". Default: δ × δ′ around the static deflection (`default_axis`),
     `resolution` values each.
 
-    Each point is integrated in rounds (`record` periods, doubling each round, up to
+    Each point is integrated in rounds (`record` periods: 8 rounds, then doubling, up to
     `max_periods`) from its initial state until a record is settled (its two halves agree): a
-    P-n motion at once, an aperiodic one only after `aperiodic_after` periods (a chaotic
-    transient is not an attractor). Its attractor is then told apart from those already found
-    (periodic: the same P-n cycle of section points within `match_tol` relative to their
-    extent; aperiodic: overlapping clouds in the (δ, δ′) plane within `cloud_tol`). A point whose
-    record ends within `capture_tol` of a periodic attractor found earlier in its chunk (its last
-    8 section points, not moving away) is labelled with it before it settles: it converges onto
-    that stable orbit (`captured`). A point that never settles is labelled NOT_SETTLED (−1), a
-    failed one FAILED (−2). Each attractor is then
-    measured by its own run from the state where its first point settled: `attractor_transient`
-    periods, then a record of `attractor_record` periods for its class, settledness,
-    disengagement and back-side ratios, impact rate and DTE statistics (as the frequency
-    response), and a Lyapunov exponent over `lyapunov_periods` periods if aperiodic.
+    P-n motion at once, an aperiodic one only after `aperiodic_after` periods and with its
+    Lyapunov exponent (a chaotic transient is not an attractor). Its attractor is then told
+    apart from those already found (periodic: every section point of each cycle within
+    `match_tol` of the other's, relative to their extent; aperiodic: overlapping clouds in the
+    (δ, δ′) plane within `cloud_tol`). A point whose record ends within `capture_tol` of a
+    periodic attractor known to its chunk (its last 8 section points, not moving away) is
+    labelled with it before it settles (`captured`): near a stable orbit it converges onto it.
+    Every chunk knows the attractors found first on a coarse subgrid (SEED_VALUES values per
+    axis), and those it found itself. A point that never settles is labelled NOT_SETTLED (−1),
+    a failed one FAILED (−2). Each attractor is then measured by its own run from the state
+    where its first point settled: `attractor_transient` periods, then a record of
+    `attractor_record` periods for its class, settledness, disengagement and back-side ratios,
+    impact rate and DTE statistics (as the frequency response), and a Lyapunov exponent over
+    `lyapunov_periods` periods if aperiodic.
 
     The grid is cut into chunks of CHUNK_POINTS points, the unit of execution, retry and resume:
     executor "local" (`threads` chunks at once, default all cores) or a
@@ -109,6 +113,7 @@ def basins(
         ("retries", retries, 0),
     ):
         _check_int(name, v, lo)
+    plan = seeded(plan, threads or os.cpu_count() or 1)
     folder = None if checkpoint is None else Path(checkpoint)
     sink = BasinSink(plan, folder, resume, overwrite)
     runner = _executor(executor, plan, threads, compute=compute_chunk)
@@ -143,6 +148,19 @@ def basins(
         "lyapunov_periods": lyapunov_periods,
     }
     return basin_dataset(system, plan, labels, data, found, measured, run, options, dict(attrs or {}))
+
+
+def seeded(plan, threads: int):
+    """The plan with its seeds: the attractors of its coarse subgrid (one chunk, computed here),
+    each with its first point's index on the whole grid."""
+    sub, (k0, k1) = coarse(plan)
+    found = compute_chunk(sub, 0, threads)["attractors"]
+
+    def on_grid(a: Attractor) -> Attractor:
+        i, j = np.unravel_index(a.first_point, sub.shape)
+        return dataclasses.replace(a, first_point=int(np.ravel_multi_index((i * k0, j * k1), plan.shape)))
+
+    return dataclasses.replace(plan, seeds=tuple(on_grid(a) for a in found))
 
 
 def merged(plan, chunks: dict[int, dict]) -> tuple[np.ndarray, list[Attractor]]:

@@ -3,6 +3,7 @@ the core options of each round and the cut into chunks — everything a worker n
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -51,6 +52,9 @@ class BasinPlan:
     cloud_tol: float
     capture_tol: float
     fingerprint: str
+    #: attractors known before the chunks run (found on a coarse subgrid by `seeded`): every
+    #: chunk starts from them, so its points can be captured from their first rounds
+    seeds: tuple = ()
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -89,6 +93,18 @@ class BasinPlan:
                 x = names.index("x_dot" if rate else "x")
                 y[:, x] = v + self.te_at_start[int(rate)] - ys[:, 0] + ys[:, 1]
         return y
+
+
+#: Values per axis of the coarse subgrid the seed attractors are found on.
+SEED_VALUES = 8
+
+
+def coarse(plan: BasinPlan) -> tuple[BasinPlan, tuple[int, int]]:
+    """The plan of the coarse subgrid (every k-th value of each axis, at most SEED_VALUES), one
+    chunk whose attractors seed the plan's chunks, and the steps k per axis."""
+    steps = tuple(-(-len(v) // SEED_VALUES) for v in plan.axes)
+    axes = tuple(v[::k] for v, k in zip(plan.axes, steps))
+    return dataclasses.replace(plan, axes=axes, fingerprint=f"{plan.fingerprint}-seeds"), steps
 
 
 def plane_names(form: str) -> tuple[str, ...]:

@@ -24,9 +24,9 @@ def compute_chunk(plan: BasinPlan, chunk: int, threads: int = 1) -> dict:
     """The points of one chunk: `data` (per point: `label`, the index of its attractor in
     `attractors`, or NOT_SETTLED / FAILED; `periods` integrated; `motion_code` of its last
     record; `steps`; `captured`: labelled because its record ended near a periodic attractor
-    found earlier in this chunk, before it settled itself), `attractors` (of this chunk, in the
-    order first met), `errors` {index in the chunk: message}, wall time, worker and version (as
-    a map's chunk)."""
+    known to this chunk, before it settled itself), `attractors` (the plan's seeds, then those
+    this chunk found, in the order first met), `errors` {index in the chunk: message}, wall
+    time, worker and version (as a map's chunk)."""
     t0 = time.perf_counter()
     sl = plan.chunk_slices(chunk)[0]
     flat = np.arange(sl.start, sl.stop)
@@ -39,7 +39,7 @@ def compute_chunk(plan: BasinPlan, chunk: int, threads: int = 1) -> dict:
     steps = np.zeros(m, dtype=np.int64)
     captured = np.zeros(m, dtype=bool)
     errors: dict[int, str] = {}
-    found = []
+    found = list(plan.seeds)
     todo = np.arange(m)
     y0 = list(plan.base)
     for options, length in zip(plan.rounds, plan.round_periods):
