@@ -374,3 +374,14 @@ def _separations(system, omega, period, guess) -> int:
     )
     apart = np.abs(ds.delta.values) < system.half_backlash
     return int(np.count_nonzero(apart[1:] & ~apart[:-1]) + (apart[0] and not apart[-1]))
+
+
+def test_a_branch_out_of_points_says_where_it_stopped():
+    import re
+
+    from geardyn.analysis.floquet import continue_orbit
+
+    system = gd.GearBearingSystem.from_preset("ks1991")
+    (branch,) = continue_orbit(system, (0.5, 0.6), 1, max_points=3, step=1e-3)
+    at = float(re.search(r"at Ω = ([0-9.]+)", branch.stopped).group(1))
+    assert "max_points" in branch.stopped and at == pytest.approx(branch.omega[-1], abs=1e-6) and at > 0.5

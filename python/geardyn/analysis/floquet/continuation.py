@@ -98,7 +98,6 @@ def continue_orbit(
         return lo - 1e-12 <= w <= hi + 1e-12
 
     ds = step
-    branch.stopped = f"{max_points} points computed (max_points), at Ω = {z[-1]:.6f}"
     for _ in range(max_points):
         # tangent: null vector of [G_x − I | G_Ω], oriented along the previous tangent
         jac = np.hstack([m - np.eye(n), _jac_omega(system, period, z, solver)[:, None]])
@@ -172,6 +171,8 @@ def continue_orbit(
             branch.stopped = f"reached the end of the range, Ω = {w1:g}"
             break
         ds = min(step, ds * 1.5)
+    else:  # the Ω where the budget ran out, not where the branch started
+        branch.stopped = f"{max_points} points computed (max_points), at Ω = {z[-1]:.6f}"
     return branches
 
 
