@@ -97,6 +97,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SETTLED_CODES", SETTLED_CODES.to_vec())?;
     // the fewest section points whose halves the settledness check compares
     m.add("SETTLE_MIN_POINTS", geardyn_core::analysis::settle::MIN_ROWS)?;
+    m.add("MAX_PERIOD", geardyn_core::analysis::classify::MAX_PERIOD)?;
     m.add("BATCH_COLUMNS", convert::BATCH_COLUMNS.to_vec())?;
     m.add("BATCHES", BATCHES)?;
     m.add("OMEGA_RANGE", OMEGA_RANGE)?;

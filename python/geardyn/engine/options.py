@@ -32,6 +32,8 @@ MOTION_NAMES: dict[int, str] = dict(_core.MOTION_CODES)
 SETTLED_NAMES: dict[int, str] = dict(_core.SETTLED_CODES)
 #: The fewest section points the settledness check can judge (it compares the record's halves).
 SETTLE_MIN_POINTS: int = _core.SETTLE_MIN_POINTS
+#: The longest period n a record is classified P-n with.
+MAX_PERIOD: int = _core.MAX_PERIOD
 #: The most samples per mesh period a run records.
 MAX_SAMPLES_PER_PERIOD = 1 << 20
 

@@ -41,6 +41,9 @@ impl Motion {
     }
 }
 
+/// The longest period n a record is classified P-n with (ClassifyOptions::max_period).
+pub const MAX_PERIOD: u32 = 4096;
+
 /// Settings of [`classify`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClassifyOptions {
@@ -73,10 +76,10 @@ impl ClassifyOptions {
         if !(self.tol.is_finite() && self.tol > 0.0 && self.tol < 1.0) {
             return Err(Error::invalid("period_tol", format!("must be in (0, 1), got {}", self.tol)));
         }
-        if !(1..=4096).contains(&self.max_period) {
+        if !(1..=MAX_PERIOD).contains(&self.max_period) {
             return Err(Error::invalid(
                 "max_period",
-                format!("must be in [1, 4096], got {}", self.max_period),
+                format!("must be in [1, {MAX_PERIOD}], got {}", self.max_period),
             ));
         }
         require_positive("lyapunov_threshold", self.lyapunov_threshold)?;

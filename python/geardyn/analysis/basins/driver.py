@@ -21,6 +21,7 @@ from geardyn.analysis.basins.store import BasinSink
 from geardyn.analysis.intervals import parse_range
 from geardyn.analysis.maps import _executor, drive_chunks
 from geardyn.analysis.maps.axes import _check_int
+from geardyn.engine.options import MAX_PERIOD
 from geardyn.model.system import GearBearingSystem
 
 
@@ -196,6 +197,6 @@ def _measure(system, plan, a: Attractor, transient: int, record: int, lyapunov: 
         atol=atol,
         signal=True,
         threads=1,
-        max_period=max(1, record // 2),
+        max_period=min(MAX_PERIOD, max(1, record // 2)),
     )
     return ds, curves(system, ds)
