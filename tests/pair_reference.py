@@ -31,7 +31,7 @@ from dataclasses import dataclass
 from types import SimpleNamespace
 
 import numpy as np
-from beam_energy import direct_compliances, flank_point
+from beam_energy import contact_force, direct_compliances, flank_point
 from numpy.polynomial import Chebyshev
 
 #: Sainsot, Velex & Duverger (2004), Table 1: X* = A/θ_f² + B h_f² + C h_f/θ_f + D/θ_f + E h_f + F.
@@ -58,14 +58,39 @@ def chord_fillet_angle(tooth) -> float:
     return math.atan2(x, y)
 
 
-def sainsot(tooth, alpha1: float, theta_f: float, young: float, width: float) -> float:
-    """The fillet-foundation compliance of Sainsot, Velex & Duverger (2004) [m/N]."""
+def fillet_height_by_construction(tooth, alpha1: float, theta_f: float, convention: str) -> float:
+    """u_f [m] in one of the conventions of `TVMSVariant.fillet_height`, drawn: the contact on
+    the polar involute, the force along its normal (tests/beam_energy.py), the point where that
+    line crosses the centre line x = 0, and the reference measured on the drawing: the root
+    chord at θ_f, the root circle, the involute's start on the base circle, or (contact_point)
+    the contact point itself above the root circle."""
+    rb, a2, rf = tooth.base_radius, tooth.half_tooth_angle, tooth.root_radius
+    t_c = alpha1 + a2  # roll parameter of the contact (its distance along the line of action / Rb)
+    x, y = flank_point(t_c, rb, a2)
+    if convention == "contact_point":
+        return y - rf
+    nx, ny = contact_force(t_c, rb, a2, 0.0)
+    crossing = y - x * ny / nx
+    reference = {
+        "chord": rf * math.cos(theta_f),
+        "root_circle": rf,
+        "base_circle": flank_point(0.0, rb, a2)[1],
+    }[convention]
+    return crossing - reference
+
+
+def sainsot(
+    tooth, alpha1: float, theta_f: float, young: float, width: float, u: float | None = None
+) -> float:
+    """The fillet-foundation compliance of Sainsot, Velex & Duverger (2004) [m/N], with u_f = u
+    (default: docs/model.md §3.3's, from the root chord at θ_f to the force's line of action)."""
     h = tooth.root_radius / tooth.bore_radius
     x = {
         n: a / theta_f**2 + b * h**2 + c * h / theta_f + d / theta_f + e * h + f
         for n, (a, b, c, d, e, f) in SAINSOT.items()
     }
-    u = tooth.base_radius / math.cos(alpha1) - tooth.root_radius * math.cos(theta_f)
+    if u is None:
+        u = tooth.base_radius / math.cos(alpha1) - tooth.root_radius * math.cos(theta_f)
     ratio = u / (2 * tooth.root_radius * theta_f)
     bracket = x["L"] * ratio**2 + x["M"] * ratio + x["P"] * (1 + x["Q"] * math.tan(alpha1) ** 2)
     return math.cos(alpha1) ** 2 / (young * width) * bracket

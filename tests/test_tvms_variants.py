@@ -3,9 +3,10 @@
 Each variant's pair stiffness is checked against a reference built without tooth.py, fillet.py
 or mesh.py: the beam energies of both teeth integrated directly (tests/beam_energy.py, with the
 variant's shear coefficient, clamping and friction signs), the Sainsot fillet formula with its
-published coefficients and θ_f found independently (tests/pair_reference.py: the chord from the
+published coefficients, θ_f found independently (tests/pair_reference.py: the chord from the
 polar involute; the rack-generated one here, from the rack's tip circle constructed by root
-finding), and the Hertz formula evaluated here.
+finding) and u_f drawn in each convention (pair_reference.fillet_height_by_construction), and
+the Hertz formula evaluated here.
 """
 
 import json
@@ -27,7 +28,7 @@ from geardyn.model.stiffness.tooth import Material, tooth_compliances
 from tests.beam_energy import NU, E, L, direct_compliances
 
 sys.path.insert(0, str(Path(__file__).parent))
-from pair_reference import chord_fillet_angle, sainsot  # noqa: E402
+from pair_reference import chord_fillet_angle, fillet_height_by_construction, sainsot  # noqa: E402
 
 MU = 0.1
 LOAD = 500.0  # N, static mesh load of the load-dependent Hertz in these tests
@@ -40,6 +41,10 @@ SINGLE_OPTIONS = [
     {"root": "as_printed"},
     {"fillet_angle": "rack_generated"},
     {"fillet_angle": "rack_generated", "rack_tip_radius": 0.25},
+    {"fillet_height": "root_circle"},
+    {"fillet_height": "base_circle"},
+    {"fillet_height": "contact_point"},
+    {"fillet_angle": "rack_generated", "fillet_height": "root_circle"},
     {"hertz": "none"},
     {"hertz": "per_gear"},
     {"hertz": "per_gear", "hertz_youngs_moduli": (2.06e11, 1.1e11), "hertz_poisson_ratios": (0.3, 0.33)},
@@ -75,6 +80,7 @@ def test_default_variant_is_the_model_exactly(pair, mu):
         shear="consistent",
         root="straight_flank",
         fillet_angle="chord",
+        fillet_height="chord",
         hertz="standard",
         friction="consistent",
     )
@@ -147,7 +153,8 @@ def reference_pair_stiffness(pair, v: TVMSVariant, q):
         theta_f = (
             chord_fillet_angle(t) if v.fillet_angle == "chord" else rack_fillet_angle(pair, g, v.tip_radius)
         )
-        compliance += sainsot(t, alpha1, theta_f, E, L)
+        u_f = fillet_height_by_construction(t, alpha1, theta_f, v.fillet_height)
+        compliance += sainsot(t, alpha1, theta_f, E, L, u_f)
     return 1.0 / compliance
 
 
@@ -155,7 +162,7 @@ QS = [0.05, 0.5, 0.8, 0.95, 1.3, 1.6]  # approach (q < q_P = 0.874) and recess, 
 
 
 @pytest.mark.parametrize(
-    "options", [{}, *SINGLE_OPTIONS], ids=lambda o: "-".join(map(str, o.values())) or "default"
+    "options", [{}, *SINGLE_OPTIONS], ids=lambda o: "-".join(f"{k}={v}" for k, v in o.items()) or "default"
 )
 def test_variant_equals_direct_integration(pair, options):
     v = TVMSVariant(**options)

@@ -4,7 +4,9 @@
 
 with the polynomial fits X*(h_f, θ_f) = A/θ_f² + B h_f² + C h_f/θ_f + D/θ_f + E h_f + F and
 our conventions for θ_f, S_f and u_f (public codes disagree; see docs/model.md §3.3). θ_f is
-the chord angle of the tooth by default, or that of a rack-generated fillet (a TVMSVariant).
+the chord angle of the tooth by default, or that of a rack-generated fillet; u_f is measured from
+the θ_f chord by default, or from the root circle, the base circle, or to the contact point
+itself (TVMSVariant fields `fillet_angle`, `fillet_height`).
 """
 
 from __future__ import annotations
@@ -109,13 +111,39 @@ def check_fit_range(t: ToothGeometry, which: str, theta_f: float | None = None) 
     return notes
 
 
-def fillet_compliance(
-    t: ToothGeometry, mat: Material, alpha1: np.ndarray, theta_f: float | None = None
+def fillet_height(
+    t: ToothGeometry, alpha1: np.ndarray, theta_f: float, convention: str = "chord"
 ) -> np.ndarray:
-    """Fillet-foundation compliance [m/N] at force angles α1 (friction-independent)."""
+    """u_f [m] at force angles α1 in one of the conventions of `TVMSVariant.fillet_height`.
+
+    Along the tooth centre line, from the foundation's reference to the force: the force's line
+    of action crosses the centre line Rb / cos α1 from the gear centre, the contact point itself
+    lies Rb [(α1 + α2) sin α1 + cos α1] from it (docs/model.md §3.1, §3.3).
+    """
+    if convention == "chord":  # the root chord at θ_f (geardyn's default, docs/model.md §3.3)
+        return t.base_radius / np.cos(alpha1) - t.root_radius * math.cos(theta_f)
+    if convention == "root_circle":
+        return t.base_radius / np.cos(alpha1) - t.root_radius
+    if convention == "base_circle":  # the tooth's section at the base circle, Rb cos α2
+        return t.base_radius / np.cos(alpha1) - t.base_radius * math.cos(t.half_tooth_angle)
+    if convention == "contact_point":
+        a2 = t.half_tooth_angle
+        return t.base_radius * ((alpha1 + a2) * np.sin(alpha1) + np.cos(alpha1)) - t.root_radius
+    raise ValueError(f"unknown fillet_height convention {convention!r}")
+
+
+def fillet_compliance(
+    t: ToothGeometry,
+    mat: Material,
+    alpha1: np.ndarray,
+    theta_f: float | None = None,
+    height: str = DEFAULT_VARIANT.fillet_height,
+) -> np.ndarray:
+    """Fillet-foundation compliance [m/N] at force angles α1 (friction-independent), u_f in the
+    convention `height` (`fillet_height`)."""
     alpha1 = np.atleast_1d(np.asarray(alpha1, dtype=float))
     p = fillet_parameters(t, theta_f)
-    u_f = t.base_radius / np.cos(alpha1) - t.root_radius * math.cos(p["theta_f"])
+    u_f = fillet_height(t, alpha1, p["theta_f"], height)
     ratio = u_f / p["S_f"]
     bracket = p["L*"] * ratio**2 + p["M*"] * ratio + p["P*"] * (1.0 + p["Q*"] * np.tan(alpha1) ** 2)
     return np.cos(alpha1) ** 2 / (mat.youngs_modulus * mat.face_width) * bracket

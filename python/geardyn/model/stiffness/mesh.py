@@ -109,7 +109,8 @@ def pair_compliances(
             comp = tooth_model(tooth, mat, angles[g][sel], s_mu, variant)
             for k, v in comp.items():
                 parts.setdefault(k, np.empty_like(q))[sel] = v
-        parts["fillet"] = fillet_compliance(tooth, mat, angles[g], fillet_angle(pair, g, variant))
+        theta_f = fillet_angle(pair, g, variant)
+        parts["fillet"] = fillet_compliance(tooth, mat, angles[g], theta_f, variant.fillet_height)
         out.update({(g, k): v for k, v in parts.items()})
     contact = mat if contact_width is None else replace(mat, face_width=contact_width)
     out["hertz"] = np.full_like(q, hertz_compliance(contact, variant))
