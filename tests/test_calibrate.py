@@ -181,6 +181,30 @@ def test_route_search_is_deterministic_and_resumes(paper_base, tmp_path):
     assert len(log.read_text().splitlines()) == 14
 
 
+def test_route_search_on_a_cluster_equals_the_local_one(paper_base, tmp_path):
+    """The candidates of each generation on a 2-process LocalCluster: the same evaluations, the
+    same best and the same log as on threads (each objective is a pure function of its
+    candidate)."""
+    import logging
+
+    distributed = pytest.importorskip("distributed")
+    local = cal.search_route(paper_base, TINY_ROUTE, log=tmp_path / "local.jsonl", threads=1)
+    cluster = distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
+    )
+    with cluster, distributed.Client(cluster) as client:
+        remote = cal.search_route(paper_base, TINY_ROUTE, log=tmp_path / "cluster.jsonl", client=client)
+    assert (
+        remote["best"]["x"] == local["best"]["x"]
+        and remote["best"]["objective"] == local["best"]["objective"]
+    )
+    assert remote["evaluations"] == local["evaluations"]
+    lines = {name: (tmp_path / name).read_text().splitlines() for name in ("local.jsonl", "cluster.jsonl")}
+    strip = [{k: v for k, v in json.loads(line).items() if k != "seconds"} for line in lines["local.jsonl"]]
+    got = [{k: v for k, v in json.loads(line).items() if k != "seconds"} for line in lines["cluster.jsonl"]]
+    assert got == strip
+
+
 def test_inertia_bounds_hold_every_blank(paper_base):
     """From a solid disc to the root circle up to a ring at the tip circle plus the shaft: the
     solid disc at the pitch circle (geardyn's default) lies inside."""

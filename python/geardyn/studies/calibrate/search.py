@@ -77,6 +77,16 @@ def calibrate(
     }
 
 
+def route_record(base: GearBearingSystem | str, settings: RouteSettings, unknowns: dict, key: tuple) -> dict:
+    """One candidate of the route search (its point `key` in the unit cube) evaluated: a pure
+    function of its inputs, run here or on a cluster's worker (`base` as its JSON there: a
+    system's compiled core does not pickle)."""
+    if isinstance(base, str):
+        base = GearBearingSystem.model_validate_json(base)
+    params = from_unit(key, unknowns)
+    return {"x": list(key), "params": params, **route_objective(apply(base, params), settings)}
+
+
 def route_evaluations(settings: RouteSettings, dim: int) -> int:
     """The evaluations a route search of `settings.budget` runs: differential evolution
     evaluates whole generations of popsize × dim candidates, so the budget is rounded down to
@@ -91,12 +101,15 @@ def search_route(
     log: str | Path | None = None,
     threads: int | None = 1,
     progress=None,
+    client=None,
 ) -> dict:
     """Seeded differential evolution on the route objective (scipy, Latin-hypercube start,
-    deferred updating: a generation is evaluated as a batch, `threads` candidates at once).
-    Every evaluation is appended to `log`; a rerun replays the logged ones (same seed, same
-    values, hence the same path) and goes on from there: interrupting loses at most the
-    evaluations in flight."""
+    deferred updating: a generation is evaluated as a batch, `threads` candidates at once, or
+    on a dask.distributed `client`'s workers, one candidate a task). Every evaluation is
+    appended to `log`; a rerun replays the logged ones (same seed, same values, hence the same
+    path) and goes on from there: interrupting loses at most the evaluations in flight. Each
+    candidate's objective is a pure function of it, so the search is the same wherever its
+    candidates run."""
     import threading
     from concurrent.futures import ThreadPoolExecutor
 
@@ -110,12 +123,13 @@ def search_route(
     lock = threading.Lock()
     t0 = time.perf_counter()
 
+    fresh: dict[tuple, dict] = {}  # computed on a cluster for this generation, not yet logged
+
     def evaluate(x) -> float:
         key = tuple(float(v) for v in x)
         rec = done.get(key)
         if rec is None:
-            params = from_unit(key, unknowns)
-            rec = {"x": list(key), "params": params, **route_objective(apply(base, params), settings)}
+            rec = fresh.pop(key, None) or route_record(base, settings, unknowns, key)
             rec["settings"], rec["search"] = s_dump, search
             with lock:
                 if log:
@@ -130,7 +144,25 @@ def search_route(
 
     dim = len(unknowns)
     generations = route_evaluations(settings, dim) // (settings.popsize * dim) - 1
-    pool = ThreadPoolExecutor(threads) if threads and threads > 1 else None
+    pool = ThreadPoolExecutor(threads) if threads and threads > 1 and client is None else None
+    workers = pool.map if pool else map
+    if client is not None:
+
+        def workers(func, population):
+            # the generation's new candidates on the cluster, then logged here in population order
+            keys = [tuple(float(v) for v in x) for x in population]
+            todo = [k for k in dict.fromkeys(keys) if k not in done]
+            futures = client.map(
+                route_record,
+                [base.model_dump_json()] * len(todo),
+                [settings] * len(todo),
+                [unknowns] * len(todo),
+                todo,
+                pure=False,
+            )
+            fresh.update(zip(todo, client.gather(futures)))
+            return map(func, population)
+
     try:
         differential_evolution(
             evaluate,
@@ -143,7 +175,7 @@ def search_route(
             updating="deferred",
             tol=0.0,
             atol=0.0,
-            workers=pool.map if pool else map,
+            workers=workers,
         )
     finally:
         if pool:
