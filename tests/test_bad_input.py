@@ -358,6 +358,17 @@ def test_reversed_single_and_repeated_omega_grids_are_refused(command, grid, wor
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("axis", ["omega=1.0:0.9:3", "omega=0.9,0.9,1.0", "mu=0.1:0:3"])
+def test_reversed_and_repeated_map_axes_are_refused(axis, tmp_path):
+    """As a sweep's --omega: a map's axis increases, each value once (a reversed Ω axis ran its
+    chains down, unannounced); one value is an axis held fixed, allowed."""
+    other = "mu=0,0.1" if axis.startswith("omega") else "omega=0.9:1:2"
+    r = geardyn("map", "--axis", axis, "--axis", other, "--store", tmp_path / "m" / "m.zarr", cwd=tmp_path)
+    assert_clean_refusal(r)
+    assert f"--axis {axis}" in r.stderr and "must increase" in r.stderr, r.stderr
+    assert not (tmp_path / "m").exists()
+
+
 def test_omega_grid_values_are_the_decimals_entered(tmp_path):
     """0.9:1.0:11 holds 0.9, 0.91, …, 1.0: the floats of those decimals (np.linspace gives
     0.9400000000000001 there)."""

@@ -16,7 +16,7 @@ import numpy as np
 import typer
 
 from geardyn.cli.app import _fail, _interrupted, _report, _resolve, _run, command
-from geardyn.cli.options import Config, Json, Preset, Rtol, Sets
+from geardyn.cli.options import Config, Json, Preset, Rtol, Sets, _increasing
 from geardyn.cli.running import _chain_progress, _sized
 from geardyn.engine.options import CLASSIFICATION, NOT_SETTLED_HINT
 from geardyn.io.datasets import config_attrs
@@ -254,6 +254,7 @@ def map_(
             _fail(str(exc))
         if name in axes:
             _fail(f"--axis {name} given twice")
+        _increasing(f"--axis {item}", values, "a map's chains and its figure go up each axis")
         axes[name] = values
     periods = transient + record + lyapunov
     _sized(

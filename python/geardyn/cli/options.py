@@ -45,8 +45,6 @@ MethodOpt = Annotated[
 def _omega_grid(text: str):
     """The Ω values of a sweep's --omega (start:stop:count or a list): at least two, increasing
     (the sweep's direction is its own option); else exit 2."""
-    import numpy as np
-
     from geardyn.analysis.intervals import parse_range
 
     try:
@@ -55,9 +53,14 @@ def _omega_grid(text: str):
         _fail(f"--omega: {exc}")
     if len(grid) < 2:
         _fail(f"--omega {text}: a sweep needs at least 2 values of Ω (one Ω: geardyn response or orbit)")
-    if np.any(np.diff(grid) <= 0):
-        _fail(
-            f"--omega {text}: the values must increase, each once (give them from low to high; "
-            "a sweep's direction is --direction up, down or both)"
-        )
+    _increasing(f"--omega {text}", grid, "a sweep's direction is --direction up, down or both")
     return grid
+
+
+def _increasing(shown: str, grid, why: str) -> None:
+    """Exit 2 unless the values of a grid (`shown`: the option as typed) increase, each once:
+    a reversed grid or a repeated value is refused, never reordered or computed twice."""
+    import numpy as np
+
+    if np.any(np.diff(grid) <= 0):
+        _fail(f"{shown}: the values must increase, each once (give them from low to high; {why})")

@@ -144,7 +144,8 @@ made by running the examples (on the machine that generated this page; timings v
 Ω grids (`--omega` of the sweeps, `--axis`, `--crack-depth`, `--spall-length`) are
 `start:stop:count` (inclusive) or a list `a,b,c`; a range's values are the floats of the exact
 decimals, so `0.9:1.0:11` holds 0.91, 0.92, … as typed. A sweep's `--omega` needs at least two
-values, increasing, each once (`1.0:0.9:11` is refused: the order of a sweep is `--direction`).
+values, increasing, each once (`1.0:0.9:11` is refused: the order of a sweep is `--direction`);
+a map's `--axis` values increase too, each once (one value holds that parameter fixed).
 
 Every request is sized before anything is written (`geardyn.jobs.sizing`, from the layout of its
 results): memory, disk under `--out` (checkpoints, datasets, CSV) and time (mesh periods × a
