@@ -199,3 +199,43 @@ def test_branch_lyapunov_panel_shows_unstable_parts_whole():
     assert np.isclose(drawn[np.isfinite(drawn)].max(), lam.max())
     lo, hi = ax2.get_ylim()
     assert lo <= lam.min() and lam.max() <= hi
+
+
+def _saved_figures(monkeypatch) -> dict:
+    """The figures a job saves (file name → Figure), kept instead of written."""
+    kept = {}
+    monkeypatch.setattr(plots, "save", lambda fig, path: kept.setdefault(path.name, fig))
+    return kept
+
+
+def _made_of(fig) -> str:
+    """The line under a figure's title (or suptitle) that names what it was computed from."""
+    text = fig._suptitle.get_text() if fig._suptitle else fig.axes[0].get_title()
+    return text.splitlines()[-1]
+
+
+def test_floquet_figures_name_the_config_and_the_model(tmp_path, monkeypatch):
+    """`geardyn orbit` and `geardyn continue`: the multipliers' figures as every other."""
+    from geardyn.config import resolve
+    from geardyn.jobs import commands as jobs
+
+    kept = _saved_figures(monkeypatch)
+    config = resolve(preset="chen2026")
+    jobs.orbit(config, tmp_path / "o", 0.9)
+    jobs.continuation(config, tmp_path / "c", 0.9, 0.905, step=0.005, sweep_points=5)
+    assert {"multipliers.png", "branches.png"} <= set(kept)
+    for file, fig in kept.items():
+        assert config["meta"]["name"] in _made_of(fig) and "DTVMS" in _made_of(fig), file
+
+
+def test_compare_figures_name_each_config_and_the_model(tmp_path, monkeypatch):
+    from geardyn.config import resolve
+    from geardyn.jobs import replot
+
+    kept = _saved_figures(monkeypatch)
+    configs = {name: resolve(preset=name) for name in ("chen2026", "ks1991")}
+    replot.compare(configs, tmp_path, np.array([0.95, 0.96]))
+    assert len(kept) == 4  # the TVMS, the frequency response, the bifurcation diagrams up and down
+    for file, fig in kept.items():
+        made_of = _made_of(fig)
+        assert all(name in made_of for name in configs) and "DTVMS" in made_of, (file, made_of)

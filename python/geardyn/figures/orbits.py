@@ -10,8 +10,9 @@ import numpy as np
 from geardyn.figures.style import MICRO, figure, legend_below, title
 
 
-def plot_multipliers(multipliers: dict):
-    """Floquet multipliers in the complex plane with the unit circle (label → array)."""
+def plot_multipliers(multipliers: dict, attrs: dict | None = None):
+    """Floquet multipliers in the complex plane with the unit circle (label → array); the title
+    names what they were computed from (`subject` of `attrs`)."""
     fig, ax = figure(4.4, 4.2)
     t = np.linspace(0, 2 * np.pi, 400)
     ax.plot(np.cos(t), np.sin(t), color="0.5", lw=0.8, label="unit circle")
@@ -21,7 +22,7 @@ def plot_multipliers(multipliers: dict):
     ax.set_aspect("equal")
     ax.set_xlabel("Re μ")
     ax.set_ylabel("Im μ")
-    ax.set_title("Floquet multipliers")
+    ax.set_title(title("Floquet multipliers", attrs or {}))
     legend_below(ax, ncols=2)
     return fig
 

@@ -57,7 +57,8 @@ def orbit(config: dict, out: Path, omega: float, period: int = 1, stiffness: str
     ds = orbit_dataset(system, orb).assign_attrs(config_attrs(config))
     write_netcdf(ds, out / "orbit.nc")
     plots.save(
-        plots.plot_multipliers({f"P-{period}, Ω = {omega:g}": orb.multipliers}), out / "multipliers.png"
+        plots.plot_multipliers({f"P-{period}, Ω = {omega:g}": orb.multipliers}, ds.attrs),
+        out / "multipliers.png",
     )
     plots.save(plots.plot_phase_portrait(ds), out / "orbit_phase_portrait.png")
     summary = {"config": config_summary(config), **orb.summary(), "warnings": warnings}
@@ -130,7 +131,7 @@ def continuation(
         for i, p in enumerate([q for q in points if q["branch"] == 0][:4])
     }
     if mults:
-        plots.save(plots.plot_multipliers(mults), out / "multipliers_at_bifurcations.png")
+        plots.save(plots.plot_multipliers(mults, bf.attrs), out / "multipliers_at_bifurcations.png")
     return {
         "config": config_summary(config),
         "bifurcations": points,

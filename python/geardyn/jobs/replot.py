@@ -211,11 +211,16 @@ def compare(
     }
     if "tvms" in what:
         tv = {
-            label: mesh_stiffness(s.pair, s.mu, s.tvms_variant).to_dataset() for label, s in systems.items()
+            label: mesh_stiffness(s.pair, s.mu, s.tvms_variant)
+            .to_dataset()
+            .assign_attrs(config_attrs(configs[label]))
+            for label, s in systems.items()
         }
         for label, ds in tv.items():
-            write_netcdf(ds.assign_attrs(config_attrs(configs[label])), out / f"tvms_{_slug(label)}.nc")
-        plots.save(plots.plot_tvms_datasets(tv), out / "compare_tvms.png")
+            write_netcdf(ds, out / f"tvms_{_slug(label)}.nc")
+        # the potential-energy TVMS of each pair (with friction), as `geardyn tvms` titles it
+        drawn = {label: ds.assign_attrs(stiffness_model="dtvms") for label, ds in tv.items()}
+        plots.save(plots.plot_tvms_datasets(drawn), out / "compare_tvms.png")
         summary["mean_stiffness_N_per_m"] = {
             label: ds.attrs["mean_stiffness_N_per_m"] for label, ds in tv.items()
         }
