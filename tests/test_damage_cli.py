@@ -152,6 +152,49 @@ def test_ctrl_c_ends_a_damage_run_saying_what_was_done(tmp_path):
         p.kill()
 
 
+def on_a_terminal(args: list, cwd: Path) -> tuple[int, str, float]:
+    """Run geardyn on a pseudo-terminal (the progress bars and status lines are drawn only on a
+    terminal): exit code, what the terminal showed, and when it showed its last output."""
+    import os
+    import pty
+
+    master, slave = pty.openpty()
+    run = subprocess.Popen(
+        [str(GEARDYN), *map(str, args)],
+        stdout=slave,
+        stderr=slave,
+        stdin=subprocess.DEVNULL,
+        cwd=cwd,
+    )
+    os.close(slave)
+    shown, last = b"", time.monotonic()
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:  # EIO: the child closed the terminal
+            break
+        if not data:
+            break
+        shown, last = shown + data, time.monotonic()
+    os.close(master)
+    code = run.wait(timeout=300)
+    return code, shown.decode(errors="replace"), last
+
+
+def test_damage_says_what_it_does_after_its_bar(tmp_path):
+    """After the last case the study is assembled, written and drawn (over a second of silence
+    before): a status line says so in place of the full bar."""
+    code, shown, _ = on_a_terminal(
+        ["damage", "--crack-depth", "0,0.001", "--revolutions", "2", "--transient", "2", "--out", "d"],
+        tmp_path,
+    )
+    assert code == 0, shown[-2000:]
+    assert "2/2 cases" in shown and "writing damage.nc, indicators.csv and the figures" in shown, shown[
+        -2000:
+    ]
+    assert shown.rindex("writing damage.nc") > shown.rindex("2/2 cases")
+
+
 def test_a_response_of_a_cracked_pair_records_enough_revolutions_to_be_judged(tmp_path):
     """`geardyn response` on a config with a [[system.damage]] table: the section is once per
     revolution (z1 = 19 mesh periods), so the default record is SETTLE_MIN_POINTS revolutions,

@@ -70,10 +70,13 @@ def _status(as_json: bool, text: str) -> Iterator:
 
 
 @contextlib.contextmanager
-def _chain_progress(as_json: bool, unit: str = "chains") -> Iterator:
+def _chain_progress(as_json: bool, unit: str = "chains", then: str | None = None) -> Iterator:
     """A progress bar per stiffness model over the chains of a sweep (or other `unit`s of work;
     none with --json); yields the callback progress(model, done, total). The bars start with
-    the first report of work: a refusal before it prints none (not even a blank line)."""
+    the first report of work: a refusal before it prints none (not even a blank line). Once
+    every bar is full, the status line `then` (what the command does after its work: writing
+    its files) takes their place until the block ends."""
+    from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
     columns = (
@@ -86,6 +89,7 @@ def _chain_progress(as_json: bool, unit: str = "chains") -> Iterator:
     )
     bar = Progress(*columns, transient=as_json, disable=as_json)
     tasks: dict = {}
+    after = []  # the status line `then`, once started
 
     def progress(model, done, total):
         if not tasks:
@@ -93,9 +97,15 @@ def _chain_progress(as_json: bool, unit: str = "chains") -> Iterator:
         if model not in tasks:
             tasks[model] = bar.add_task(model, total=total)
         bar.update(tasks[model], completed=done, total=total)
+        if then and not as_json and not after and all(t.finished for t in bar.tasks):
+            bar.stop()
+            after.append(Console(stderr=True).status(then))
+            after[0].start()
 
     try:
         yield progress
     finally:
-        if tasks:
+        if after:
+            after[0].stop()
+        elif tasks:
             bar.stop()

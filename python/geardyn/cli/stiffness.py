@@ -154,7 +154,12 @@ def damage(
     _sized(out, sizing.damage, len(values), repeat, *opts.values())
     done = [0]
     before = f"building the damaged meshes of {len(values)} cases"
-    with _locked(out), _status(as_json, before) as quiet, _chain_progress(as_json, unit="cases") as bar:
+    after = "writing damage.nc, indicators.csv and the figures"
+    with (
+        _locked(out),
+        _status(as_json, before) as quiet,
+        _chain_progress(as_json, unit="cases", then=after) as bar,
+    ):
 
         def progress(d, total):
             quiet()
