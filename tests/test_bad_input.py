@@ -186,14 +186,15 @@ def cpu_seconds(*args, cwd) -> tuple[float, subprocess.CompletedProcess]:
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), r
 
 
-def test_a_billion_period_response_is_refused_within_a_second(tmp_path):
+def test_a_billion_period_response_is_refused_at_once(tmp_path):
     startup, _ = cpu_seconds("--version", cwd=tmp_path)
     took, r = cpu_seconds("response", "--periods", "1000000000", "--out", tmp_path / "out", cwd=tmp_path)
     assert_clean_refusal(r)
     assert "GB" in r.stderr and "GEARDYN_MEMORY_LIMIT" in r.stderr
-    # within 2 s of CPU past start-up: sizing reads the layout of a response from a 2-period one
-    # (xarray's import is most of it), and nothing of the billion periods runs
-    assert took < startup + 2.0, (took, startup)
+    # within 0.5 s of CPU past start-up (0.1 s measured): sizing counts from the known layout of
+    # a response, without building one (a 2-period response and xarray's import took 0.8 s),
+    # and nothing of the billion periods runs
+    assert took < startup + 0.5, (took, startup)
 
 
 def test_the_memory_limit_is_configurable(tmp_path):

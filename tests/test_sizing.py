@@ -4,6 +4,7 @@ Through the real executable in a subprocess: the sizes are refused or announced 
 exists, and an interrupt is a signal to the process, as a terminal sends it."""
 
 import glob
+import json
 import math
 import os
 import select
@@ -113,12 +114,121 @@ def test_response_estimate_is_the_size_of_its_files(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     system = jobs.system_of(config.resolve(None, None, None))
-    parts = sizing.response(system, 50, periods, samples, stride).parts
+    parts = sizing.response(system, 0.992, 50, periods, samples, stride).parts
     assert (out / "response.nc").stat().st_size == pytest.approx(parts["response.nc"], rel=0.1)
     csv = (out / "time_series.csv").stat().st_size
     assert 1 / 1.5 < csv / parts["time_series.csv"] < 1.5
     rows = (out / "time_series.csv").read_text().count("\n")
     assert rows == 1 + math.ceil(periods * samples / stride)  # the header, every other sample
+
+
+@pytest.mark.parametrize("preset", ["chen2026", "ks1991"])  # the 3-DOF form, the torsional one
+def test_the_known_layout_of_a_response_is_its_datasets(preset):
+    """Sizing counts a response's bytes from its layout (engine.simulate.RESPONSE_LAYOUT), no
+    response built: the numbers of a built one, byte for byte, and its table's columns."""
+    from geardyn.engine.simulate import response_bytes, response_columns, simulate
+    from geardyn.io.datasets import table_of
+
+    system = jobs.system_of(config.resolve(preset, None, None))
+    ds = simulate(system, omega=0.9, transient=20, periods=30, samples_per_period=8)
+    numbers = {k: v for k, v in {**ds.coords, **ds.data_vars}.items() if v.dtype.kind in "fiub"}
+    n_state = ds.sizes["state"]
+    assert response_bytes(n_state, dict(ds.sizes)) == sum(v.nbytes for v in numbers.values())
+    assert response_columns(n_state) == len(table_of(ds, "time")[0])
+
+
+def test_the_api_and_the_cli_refuse_a_response_by_one_estimate(tmp_path):
+    """`gd.simulate`'s memory check (engine.options.check_memory) and the CLI's sizing use one
+    estimate (engine.options.response_memory): refused by both above it, by neither at it."""
+    from geardyn.engine.simulate import simulate
+    from geardyn.jobs import sizing
+
+    system = jobs.system_of(config.resolve(None, None, None))
+    estimate = sizing.response(system, 0.9, 10, 400, 64, None)
+    with pytest.raises(MemoryError, match="record fewer periods or samples"):
+        simulate(
+            system,
+            omega=0.9,
+            transient=10,
+            periods=400,
+            samples_per_period=64,
+            memory_limit=estimate.memory - 1,
+        )
+    simulate(
+        system, omega=0.9, transient=10, periods=400, samples_per_period=64, memory_limit=estimate.memory
+    )
+    r = geardyn(
+        "response",
+        "--omega",
+        "0.9",
+        "--transient",
+        "10",
+        "--periods",
+        "400",
+        "--samples",
+        "64",
+        "--no-csv",
+        "--out",
+        str(tmp_path / "r"),
+        memory=str(estimate.memory - 1),
+    )
+    assert r.returncode == 2 and "more memory than the limit" in r.stderr, r.stderr
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize(
+    "estimate",
+    [
+        lambda s, om: sizing_of().response(s, om, 100, 100_000, 2, None),
+        lambda s, om: sizing_of().disengagement(om, 100, 1000),
+        lambda s, om: sizing_of().bifurcation([s], [om, om * 1.01], 1, 900, 200),
+        lambda s, om: sizing_of().frequency_response(s, [om, om * 1.01], 2, 500, 100),
+        lambda s, om: sizing_of().damage(om, 3, 19, 20, 8, 64),
+        lambda s, om: sizing_of().parameter_map(100, 900, None, [om, om * 1.01]),
+    ],
+    ids=["response", "disengagement", "bifurcation", "frequency-response", "damage", "map"],
+)
+def test_the_time_of_a_period_grows_as_omega_falls(estimate):
+    """A mesh period spans 1/Ω natural periods, and the solver's steps follow the natural
+    dynamics: the estimated time grows about as 1/Ω (today's constant cost per period
+    underestimated Ω = 0.3 by 4× against Ω = 1)."""
+    system = jobs.system_of(config.resolve(None, None, None))
+    low, mid, high = (estimate(system, om).seconds for om in (0.3, 1.0, 2.0))
+    assert 2 < low / mid < 3.4 and 1.3 < mid / high < 2.01, (low, mid, high)
+
+
+def sizing_of():
+    from geardyn.jobs import sizing
+
+    return sizing
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("omega", [0.3, 0.5, 1.0, 2.0])
+def test_the_time_estimate_is_about_right_across_omega(omega, tmp_path):
+    """The estimate of a long trajectory against its core time, within a factor of 3 either way
+    (measured within 1.6: 19.6, 17.9, 8.7, 5.5 µs per period at Ω = 0.3, 0.5, 1, 2, estimated 29,
+    17.5, 8.75, 4.4 µs)."""
+    from geardyn.jobs import sizing
+
+    periods = 50_000
+    r = geardyn(
+        "disengagement",
+        "--omega",
+        str(omega),
+        "--periods",
+        str(periods),
+        "--transient",
+        "100",
+        "--json",
+        "--out",
+        str(tmp_path / "d"),
+        memory="8G",
+    )
+    assert r.returncode == 0, r.stderr
+    took = json.loads(r.stdout)["core_time_s"]
+    estimated = sizing.disengagement(omega, 100, periods).seconds
+    assert 1 / 3 < estimated / took < 3, (estimated, took)
 
 
 def test_response_no_csv_writes_no_time_series(tmp_path):

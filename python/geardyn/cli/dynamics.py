@@ -55,7 +55,7 @@ def response(
     _run(jobs.check_response_counts, samples, stride)
     system = _run(jobs.system_of, conf, stiffness)
     periods = response_periods(system.revolution_period) if periods is None else periods
-    _sized(out, sizing.response, system, transient, periods, samples, stride)
+    _sized(out, sizing.response, system, omega, transient, periods, samples, stride)
     what = f"computing {transient + periods} mesh periods at Ω = {omega:g}, then the figures and files"
     with _locked(out), _status(as_json, what) as quiet, _chain_progress(as_json, unit="rows") as bar:
 
@@ -115,7 +115,7 @@ def disengagement(
     from geardyn.jobs import sizing
 
     conf = _resolve(preset, config, sets)
-    _sized(out, sizing.disengagement, transient, periods)
+    _sized(out, sizing.disengagement, omega, transient, periods)
     with _locked(out), _status(as_json, f"{transient + periods} mesh periods at Ω = {omega:g}"):
         s = _run(
             jobs.disengagement,

@@ -263,6 +263,7 @@ def map_(
         math.prod(len(v) for v in axes.values()),
         periods,
         threads,
+        axes.get("omega", 1.0 if omega is None else omega),
         option="--store",
     )
     with _chain_progress(as_json, unit="chunks") as bar:

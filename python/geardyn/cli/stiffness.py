@@ -151,7 +151,7 @@ def damage(
     conf = _resolve(preset, config, sets)
     repeat = _run(jobs.damaged_gear_teeth, conf, gear)
     opts = {"transient": transient, "revolutions": revolutions, "samples": samples}
-    _sized(out, sizing.damage, len(values), repeat, *opts.values())
+    _sized(out, sizing.damage, omega, len(values), repeat, *opts.values())
     done = [0]
     before = f"building the damaged meshes of {len(values)} cases"
     after = "writing damage.nc, indicators.csv and the figures"

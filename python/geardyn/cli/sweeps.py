@@ -105,9 +105,7 @@ def bifurcation(
     stiffness = _run(jobs.stiffness_models, conf, stiffness)  # refused before --out is taken
     systems = [_run(jobs.system_of, conf, m) for m in stiffness]
     periods = transient + record + lyapunov
-    _sized(
-        out, sizing.bifurcation, systems, len(grid), _computed_directions(direction), periods, record, threads
-    )
+    _sized(out, sizing.bifurcation, systems, grid, _computed_directions(direction), periods, record, threads)
     s = _sweep_job(
         out,
         as_json,
@@ -250,7 +248,7 @@ def frequency_response(
         out,
         sizing.frequency_response,
         system,
-        len(grid),
+        grid,
         _computed_directions(direction),
         periods,
         record,
@@ -328,7 +326,7 @@ def _size_compared(resolved: dict, grid, out: Path, threads) -> None:
             out,
             sizing.frequency_response,
             system,
-            len(grid),
+            grid,
             2,
             periods,
             FREQUENCY_DEFAULTS["record"],

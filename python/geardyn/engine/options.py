@@ -171,10 +171,18 @@ def memory_limit() -> tuple[int | None, str]:
     return (None if available is None else int(MEMORY_SHARE * available)), source
 
 
+def response_memory(run: Run, n_state: int) -> int:
+    """Bytes a response holds while its dataset is built: DATASET_COPIES of the core's output
+    (`Run.output_bytes`: its samples, section points and events). The one estimate of a
+    response's memory: `check_memory` refuses with it (the API), `geardyn.jobs.sizing` states
+    it and refuses with it (the CLI)."""
+    return DATASET_COPIES * run.output_bytes(n_state)
+
+
 def check_memory(run: Run, n_state: int, what: str, limit: int | None = None) -> None:
     """Refuse a run whose results would not fit: MemoryError with the estimate, before any work."""
     limit, source = memory_limit() if limit is None else (limit, "memory_limit")
-    need = DATASET_COPIES * run.output_bytes(n_state)
+    need = response_memory(run, n_state)
     if limit is not None and need > limit:
         raise MemoryError(
             f"{what} would need about {need / 1e9:.3g} GB for its results "

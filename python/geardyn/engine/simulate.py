@@ -190,6 +190,26 @@ def simulate(
     return ds
 
 
+#: The variables of a response dataset (`to_dataset`) beside the state's, per entry of each
+#: dimension, as (float64, int8) counts: per sample (δ, δ̇, F, k_m, the two friction torques and
+#: the coordinates time, τ, mesh periods; the contact state), per event (time, δ, δ̇, phase; its
+#: kind) and per stroboscopic point (time, δ, δ̇); each has the state beside it.
+RESPONSE_LAYOUT = {"time": (9, 1), "event": (4, 1), "strobe": (3, 0)}
+
+
+def response_bytes(n_state: int, sizes: dict[str, int]) -> int:
+    """Bytes of the numbers of a response dataset of `n_state` states with `sizes` entries of
+    time, event and strobe (`RESPONSE_LAYOUT`): what response.nc holds, known before any run
+    (geardyn.jobs.sizing), without building one."""
+    return sum(sizes[d] * (8 * (n_state + f) + i) for d, (f, i) in RESPONSE_LAYOUT.items())
+
+
+def response_columns(n_state: int) -> int:
+    """Columns of a response's time-series table (`io.datasets.table_of(ds, "time")`): every
+    per-sample variable and coordinate."""
+    return n_state + sum(RESPONSE_LAYOUT["time"])
+
+
 def to_dataset(system: GearBearingSystem, omega: float, raw: dict):
     """SI dataset from the core's dimensionless output."""
     import xarray as xr

@@ -5,13 +5,23 @@ request above the memory limit (`options.memory_limit`, GEARDYN_MEMORY_LIMIT) or
 space of its output directory is refused with the estimate; one that takes longer than
 ANNOUNCE_S is announced at once (`Estimate.text`), and its progress shown while it runs.
 
-The byte counts come from the results' own layout: a skeleton of the result (the same code
-path at a size of one or two values, milliseconds) gives its variables, dtypes and dimensions
-(`dataset_bytes` scales it to the request's sizes); a Zarr map's from its variable table. The
-NetCDF files geardyn writes are uncompressed, so a file is its variables' bytes plus a small
-overhead; text takes TEXT_BYTES per value beyond its characters. The time is mesh periods ×
-SECONDS_PER_PERIOD over the threads: an estimate within a factor of a few (the cost of a period
-depends on Ω and on the motion, see docs/performance.md).
+The byte counts come from the results' own layout: a sweep's from a skeleton of its result (the
+same code path at a size of one or two values, milliseconds), which gives its variables, dtypes
+and dimensions (`dataset_bytes` scales it to the request's sizes); a response's from its known
+layout (`engine.simulate.response_bytes`, no dataset built: a refused request costs no import of
+xarray) and the core's count of its output (`engine.options.response_memory`, the one estimate
+the API's `check_memory` refuses with too); a Zarr map's from its variable table. The NetCDF
+files geardyn writes are uncompressed, so a file is its variables' bytes plus a small overhead;
+text takes TEXT_BYTES per value beyond its characters.
+
+The time is mesh periods × `seconds_per_period(Ω)` over the threads: RHS evaluations per period,
+about RHS_PER_PERIOD_OMEGA / Ω (a mesh period spans 1/Ω natural periods, and the steps follow
+the natural dynamics), × SECONDS_PER_RHS; recorded samples add SECONDS_PER_SAMPLE each. Measured
+on the 2-core machine (shared; `geardyn disengagement --periods 50000 --json`, its core_time_s,
+and `gd.bifurcation` of 20 and 80 values, one thread, the difference per period) at Ω = 0.3, 0.5,
+1, 2: a plain period 19.6, 17.9, 8.7, 5.5 µs, a sweep's 31, 33, 12.6, 8.9 µs (transient, record
+and the Lyapunov estimate of its chaotic values), against 29, 17.5, 8.75, 4.4 µs estimated:
+within a factor of 2 either way ("about": within a factor of a few; docs/performance.md).
 """
 
 from __future__ import annotations
@@ -25,10 +35,16 @@ import numpy as np
 
 from geardyn.engine.options import DATASET_COPIES
 
-#: Core seconds per mesh period of one trajectory (dop853, rtol 1e-8, the chen2026 preset's
-#: 3-DOF model; measured 23–34 µs at Ω = 0.95–1.2, 500 µs at Ω = 0.5 on the reference machine of
-#: docs/performance.md): the typical cost, so times are "about", within a factor of a few.
-SECONDS_PER_PERIOD = 3e-5
+#: Core seconds per RHS evaluation (dop853 on the 3-DOF model: 30–41 ns measured on chen2026
+#: and ks1991 at Ω = 0.3–2, from their solver_wall_time_s / solver_rhs_evals; docs/performance.md
+#: 30–34 ns on the reference machine).
+SECONDS_PER_RHS = 35e-9
+#: RHS evaluations per mesh period × Ω: Ω × RHS per period measured 165–220 on chen2026 and
+#: 170–500 on ks1991 (its quasi-periodic Ω = 2) at Ω = 0.3–2, dop853 rtol 1e-8.
+RHS_PER_PERIOD_OMEGA = 250
+#: Seconds per recorded sample beyond the integration (the dense output there, its row of the
+#: dataset): chen2026 at Ω = 1, 128 samples per period: 20 µs per period against 8.7 without.
+SECONDS_PER_SAMPLE = 1e-7
 #: A variable-length text value in an HDF5 file beyond its characters: its reference and heap
 #: entry, and the typical note or message (a skeleton's are empty). Measured: a 1000-value sweep's
 #: file is 1.67 MB, its numbers 1.25 MB, for its three texts per value.
@@ -98,11 +114,19 @@ def csv_bytes(columns: int, rows: int) -> int:
     return columns * rows * CSV_FIELD_BYTES
 
 
-def core_seconds(periods: float, threads: int | None = None) -> float:
-    """Seconds of `periods` mesh periods of trajectories, spread over `threads` (default all cores)."""
+def seconds_per_period(omega=1.0) -> float:
+    """Core seconds of one mesh period of a trajectory at Ω (a grid of Ω: the mean over its
+    values): RHS_PER_PERIOD_OMEGA / Ω RHS evaluations of SECONDS_PER_RHS each."""
+    inverse = float(np.mean(1 / np.maximum(np.asarray(omega, dtype=float), 1e-3)))
+    return SECONDS_PER_RHS * RHS_PER_PERIOD_OMEGA * inverse
+
+
+def core_seconds(periods: float, threads: int | None = None, omega=1.0) -> float:
+    """Seconds of `periods` mesh periods of trajectories at Ω `omega` (a grid: its values alike),
+    spread over `threads` (default all cores)."""
     import os
 
-    return periods * SECONDS_PER_PERIOD / max(1, threads or os.cpu_count() or 1)
+    return periods * seconds_per_period(omega) / max(1, threads or os.cpu_count() or 1)
 
 
 def free_space(directory: Path) -> int:
@@ -133,10 +157,6 @@ def refusal(estimate: Estimate, out: Path | None, option: str = "--out") -> str 
 
 
 # -- the requests of the subcommands ----------------------------------------------------------
-#: Ω of the skeletons: any value of the core's range gives the same layout.
-SKELETON_OMEGA = 1.0
-
-
 def sweep_dataset_bytes(system, n: int, directions: int, record: int, signal: bool = False) -> int:
     """Bytes of a sweep's dataset of `n` values in `directions`, `record` section points each at
     most: its skeleton (geardyn.analysis.sweep.skeleton) scaled to that size."""
@@ -145,48 +165,65 @@ def sweep_dataset_bytes(system, n: int, directions: int, record: int, signal: bo
     return dataset_bytes(skeleton(system, signal), {"direction": directions, "omega": n, "sample": record})
 
 
-def sweep_seconds(n: int, directions: int, periods: int, threads) -> float:
-    """Every value of every direction, `periods` mesh periods each (transient, record and, for
-    aperiodic values, at most the Lyapunov estimate's)."""
-    return core_seconds(n * directions * periods, threads)
+def sweep_seconds(grid, directions: int, periods: int, threads) -> float:
+    """Every value of the Ω `grid` in every direction, `periods` mesh periods each (transient,
+    record and, for aperiodic values, at most the Lyapunov estimate's)."""
+    return core_seconds(len(grid) * directions * periods, threads, grid)
 
 
-def bifurcation(systems, n: int, directions: int, periods: int, record: int, threads=None) -> Estimate:
-    """`geardyn bifurcation`: per stiffness model (`systems`) a checkpoint (its chains and
-    partial.nc, each about the dataset's size) and bifurcation_MODEL.nc."""
+def bifurcation(systems, grid, directions: int, periods: int, record: int, threads=None) -> Estimate:
+    """`geardyn bifurcation` over the Ω values `grid`: per stiffness model (`systems`) a
+    checkpoint (its chains and partial.nc, each about the dataset's size) and bifurcation_MODEL.nc."""
+    n = len(grid)
     data = [sweep_dataset_bytes(s, n, directions, record) for s in systems]
     parts = {"checkpoints": 2 * sum(data), "datasets": sum(data), "figures": 2 * FIGURE_BYTES}
-    seconds = len(systems) * sweep_seconds(n, directions, periods, threads)
+    seconds = len(systems) * sweep_seconds(grid, directions, periods, threads)
     what = f"{n} values × {directions} direction(s) × {len(systems)} stiffness model(s)"
     return Estimate(what, DATASET_COPIES * max(data), sum(parts.values()), seconds, parts)
 
 
-def frequency_response(system, n: int, directions: int, periods: int, record: int, threads=None) -> Estimate:
-    """`geardyn frequency-response`: its checkpoint (chains and partial.nc), the curves'
-    frequency_response.nc and .csv (a few numbers per value)."""
+def frequency_response(system, grid, directions: int, periods: int, record: int, threads=None) -> Estimate:
+    """`geardyn frequency-response` over the Ω values `grid`: its checkpoint (chains and
+    partial.nc), the curves' frequency_response.nc and .csv (a few numbers per value)."""
+    n = len(grid)
     data = sweep_dataset_bytes(system, n, directions, record, signal=True)
     parts = {"checkpoint": 2 * data, "curves": 2 * csv_bytes(32, n * directions), "figures": 2 * FIGURE_BYTES}
     what = f"{n} values × {directions} direction(s)"
-    seconds = sweep_seconds(n, directions, periods, threads)
+    seconds = sweep_seconds(grid, directions, periods, threads)
     return Estimate(what, DATASET_COPIES * data, sum(parts.values()), seconds, parts)
 
 
-def response_skeleton(system, signal: bool = True):
-    """A response of two periods, two samples each: the layout of every response."""
-    from geardyn.engine.simulate import simulate
+def response_run(transient: int, periods: int, samples: int):
+    """The core's Run of a response as sized (its events recorded); counts the job refuses are
+    its to refuse, sized here at their least."""
+    from geardyn.engine.options import MAX_SAMPLES_PER_PERIOD, Run
 
-    return simulate(system, omega=SKELETON_OMEGA, transient=0, periods=2, samples_per_period=2, signal=signal)
+    samples = min(max(0, samples), MAX_SAMPLES_PER_PERIOD)
+    return Run(
+        transient=max(0, transient), periods=max(1, periods), samples_per_period=samples, record_events=True
+    )
 
 
-def response(system, transient: int, periods: int, samples: int, csv_stride: int | None) -> Estimate:
-    """`geardyn response`: response.nc (every sample), time_series.csv and .parquet (every
-    `csv_stride`-th sample; None: none), spectrum.csv and the figures."""
-    from geardyn.io.datasets import _has_pyarrow, table_of
+def response_seconds(omega, transient: int, periods: int, samples: int) -> float:
+    """One trajectory of `transient` + `periods` mesh periods at Ω, `samples` per recorded period."""
+    return core_seconds(transient + periods, 1, omega) + SECONDS_PER_SAMPLE * periods * samples
 
-    skeleton = response_skeleton(system)
-    rows = periods * samples
-    data = dataset_bytes(skeleton, {"time": rows, "strobe": periods, "event": 2 * periods})
-    columns = len(table_of(skeleton, "time")[0])
+
+def response(
+    system, omega: float, transient: int, periods: int, samples: int, csv_stride: int | None
+) -> Estimate:
+    """`geardyn response` at Ω: response.nc (every sample), time_series.csv and .parquet (every
+    `csv_stride`-th sample; None: none), spectrum.csv and the figures; from the response's known
+    layout (engine.simulate.response_bytes), no response built."""
+    from geardyn.engine.options import response_memory
+    from geardyn.engine.simulate import response_bytes, response_columns
+    from geardyn.io.datasets import _has_pyarrow
+    from geardyn.model.system import STATE_NAMES
+
+    n_state = len(STATE_NAMES[system.form])
+    rows = max(0, periods) * max(0, samples)
+    data = response_bytes(n_state, {"time": rows, "strobe": periods, "event": 2 * periods})
+    columns = response_columns(n_state)
     table = 0 if csv_stride is None else -(-rows // csv_stride)
     parts = {
         "response.nc": data,
@@ -195,36 +232,44 @@ def response(system, transient: int, periods: int, samples: int, csv_stride: int
         "spectrum.csv": csv_bytes(3, rows // 2),
         "figures": 5 * FIGURE_BYTES,
     }
-    seconds = core_seconds(transient + periods, 1) + CSV_SECONDS_PER_BYTE * (
+    seconds = response_seconds(omega, transient, periods, samples) + CSV_SECONDS_PER_BYTE * (
         parts["time_series.csv"] + parts["spectrum.csv"]
     )
     what = f"{periods} periods × {samples} samples"
-    return Estimate(what, DATASET_COPIES * data, sum(parts.values()), seconds, parts)
+    memory = response_memory(response_run(transient, periods, samples), n_state)
+    return Estimate(what, memory, sum(parts.values()), seconds, parts)
 
 
-def disengagement(transient: int, periods: int) -> Estimate:
-    """`geardyn disengagement`: one long trajectory; it keeps its last STROBE_WINDOW section points."""
+def disengagement(omega: float, transient: int, periods: int) -> Estimate:
+    """`geardyn disengagement` at Ω: one long trajectory; it keeps its last STROBE_WINDOW section
+    points."""
     from geardyn.jobs.response import STROBE_WINDOW
 
     memory = DATASET_COPIES * STROBE_WINDOW * 8 * 16
-    return Estimate(f"{transient + periods} periods", memory, 10_000, core_seconds(transient + periods, 1))
+    seconds = core_seconds(transient + periods, 1, omega)
+    return Estimate(f"{transient + periods} periods", memory, 10_000, seconds)
 
 
-def damage(cases: int, repeat: int, transient: int, revolutions: int, samples: int) -> Estimate:
-    """`geardyn damage`: per case a response over `revolutions` of `repeat` mesh periods after
-    `transient` of them, one at a time; it keeps the case's revolution average and spectra."""
-    per_case = revolutions * repeat * samples
-    skeleton_columns = 24  # the response's time variables (response_skeleton), at most
-    memory = DATASET_COPIES * 8 * skeleton_columns * per_case + 8 * 8 * cases * repeat * samples
-    parts = {"damage.nc": 8 * 8 * cases * repeat * samples, "indicators.csv": csv_bytes(16, cases)}
-    seconds = core_seconds(cases * (transient + revolutions) * repeat, 1)
+def damage(omega: float, cases: int, repeat: int, transient: int, revolutions: int, samples: int) -> Estimate:
+    """`geardyn damage` at Ω: per case a response over `revolutions` of `repeat` mesh periods
+    after `transient` of them, one at a time; it keeps the case's revolution average and spectra."""
+    from geardyn.engine.options import response_memory
+    from geardyn.model.system import STATE_NAMES
+
+    per_case = response_run(transient * repeat, revolutions * repeat, samples)
+    kept = 8 * 8 * cases * repeat * samples
+    states = max(len(names) for names in STATE_NAMES.values())  # the largest form's, at most
+    memory = response_memory(per_case, states) + kept
+    parts = {"damage.nc": kept, "indicators.csv": csv_bytes(16, cases)}
+    seconds = cases * response_seconds(omega, transient * repeat, revolutions * repeat, samples)
     what = f"{cases} cases × {transient + revolutions} revolutions of {repeat} mesh periods"
     return Estimate(what, memory, sum(parts.values()) + 2 * FIGURE_BYTES, seconds, parts)
 
 
-def parameter_map(points: int, periods: int, threads=None) -> Estimate:
+def parameter_map(points: int, periods: int, threads=None, omega=1.0) -> Estimate:
     """`geardyn map`: per point the variables of the store (maps.VARIABLES, a done flag and a
-    message); the Zarr store is compressed, so its size is at most this."""
+    message); the Zarr store is compressed, so its size is at most this. `omega`: its Ω axis
+    (or its one Ω)."""
     from geardyn.analysis.maps import VARIABLES
 
     per_point = sum(np.dtype(dt).itemsize for dt, _, _ in VARIABLES.values()) + 1 + TEXT_BYTES
@@ -233,6 +278,6 @@ def parameter_map(points: int, periods: int, threads=None) -> Estimate:
         f"{points} points",
         DATASET_COPIES * store,
         store,
-        core_seconds(points * periods, threads),
+        core_seconds(points * periods, threads, omega),
         {"store": store},
     )
