@@ -340,18 +340,59 @@ def test_calibrate_gives_the_same_j_across_runs_and_threads(tiny_search, tmp_pat
     assert (again["objective"], again["x"]) == (first["objective"], first["x"])  # bit for bit
 
 
-def test_calibrate_refuses_a_log_of_another_search(tiny_search):
-    """A new seed, or another config, into an old --out: refused (exit 2) before any evaluation,
-    the log untouched. Replaying another config's log would give that config's J as this one's."""
-    out, _ = tiny_search
+def interrupted_copy(tiny_search, where: Path, keep: int = 3) -> Path:
+    """The tiny search's --out as an interrupted run leaves it: its first `keep` evaluations in
+    the log, the result of the finished run before it beside them."""
+    import shutil
+
+    out = where / "out"
+    shutil.copytree(tiny_search[0], out)
+    log = out / "evaluations.jsonl"
+    log.write_text("".join(line + "\n" for line in log.read_text().splitlines()[:keep]))
+    return out
+
+
+def test_calibrate_refuses_the_interrupted_log_of_another_search(tiny_search, tmp_path):
+    """A new seed, or another config, into an --out with an interrupted search: refused (exit 2)
+    before any evaluation, naming what differs and the remedies, the log untouched. Replaying
+    another config's log would give that config's J as this one's."""
+    out = interrupted_copy(tiny_search, tmp_path)
     log = (out / "evaluations.jsonl").read_text()
     other_seed = [*TINY_CLI[:3], "4", *TINY_CLI[4:]]
     other_config = ["--preset", "chen2026", *TINY_CLI[2:]]
     for args, why in ((other_seed, "seed 3 there, 4 here"), (other_config, "another config")):
-        r = calibrate_cli(*args, "--out", str(out))
-        assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
-        assert why in r.stderr and "another --out" in r.stderr, r.stderr
-        assert (out / "evaluations.jsonl").read_text() == log
+        for resume in ([], ["--resume"]):
+            r = calibrate_cli(*args, *resume, "--out", str(out))
+            assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+            assert why in r.stderr and "--overwrite" in r.stderr and "another --out" in r.stderr, r.stderr
+            assert (out / "evaluations.jsonl").read_text() == log
+
+
+def test_calibrate_reruns_by_the_rule_of_every_subcommand(tiny_search, tmp_path):
+    """As a sweep's checkpoint or a map's store: an interrupted search's log is refused without
+    --resume or --overwrite (never silently continued, never lost), continued with --resume (the
+    result of the uninterrupted search), discarded with --overwrite; a finished search's log is
+    replaced by a new search, another seed's too, never appended to."""
+    first = strict_json(tiny_search[0] / "best.json")["best"]
+    out = interrupted_copy(tiny_search, tmp_path / "a")
+    log = out / "evaluations.jsonl"
+    kept = log.read_text()
+    r = calibrate_cli(*TINY_CLI, "--out", str(out))
+    assert r.returncode == 2 and "--resume" in r.stderr and "--overwrite" in r.stderr, r.stderr
+    assert log.read_text() == kept
+    r = calibrate_cli(*TINY_CLI, "--resume", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert log.read_text().startswith(kept) and len(log.read_text().splitlines()) == GENERATION
+    assert strict_json(out / "best.json")["best"]["objective"] == first["objective"]
+    out = interrupted_copy(tiny_search, tmp_path / "b")
+    r = calibrate_cli(*TINY_CLI, "--overwrite", "--json", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert len(out.joinpath("evaluations.jsonl").read_text().splitlines()) == GENERATION
+    other_seed = [*TINY_CLI[:3], "4", *TINY_CLI[4:]]
+    r = calibrate_cli(*other_seed, "--out", str(out))  # into a finished search: replaced
+    assert r.returncode == 0, r.stderr
+    records = [json.loads(line) for line in out.joinpath("evaluations.jsonl").read_text().splitlines()]
+    assert len(records) == GENERATION and len({rec["search"] for rec in records}) == 1
 
 
 def test_calibrate_warns_that_another_pair_is_held_to_the_papers_targets(tmp_path):

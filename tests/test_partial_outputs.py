@@ -252,7 +252,7 @@ def test_a_damaged_calibration_log_is_named_and_a_cut_last_line_redone(tmp_path)
     log = out / "evaluations.jsonl"
     lines = log.read_text().splitlines()
     log.write_text("\n".join([*lines[:-1], lines[-1][: len(lines[-1]) // 2]]))  # an append cut short
-    again = geardyn(*args)
+    again = geardyn(*args, "--resume")  # the log of an interrupted search: continued on request
     assert again.returncode == 0, again.stderr
     assert json.loads(again.stdout)["best"] == json.loads(first.stdout)["best"]
     assert len(log.read_text().splitlines()) == len(lines)

@@ -52,6 +52,44 @@ def test_request_above_the_memory_limit_is_refused_before_out_exists(tmp_path, a
     assert not out.exists()
 
 
+@pytest.mark.parametrize(
+    "args, what",
+    [
+        (["orbit", "--omega", "0.9"], "the P-1 orbit at Ω = 0.9"),
+        (["continue", "--from", "0.9", "--to", "0.95"], "the P-1 branch from Ω = 0.9 to 0.95"),
+        (["calibrate", "--budget", "1", "--popsize", "1"], "7 evaluations"),
+        (["paper", "--quick", "--one-basis"], "the report"),
+    ],
+    ids=lambda a: a[0] if isinstance(a, list) else "",
+)
+def test_orbits_and_studies_are_sized_too(tmp_path, args, what):
+    """`orbit`, `continue`, `calibrate` and `paper` are sized before they run, as the others:
+    above the limit (here 1 kB), refused with their estimate and no --out."""
+    out = tmp_path / "out"
+    r = geardyn(*args, "--out", str(out), memory="1K")
+    assert r.returncode == 2, r.stderr
+    assert what in r.stderr and "of memory" in r.stderr and "GEARDYN_MEMORY_LIMIT = 1K" in r.stderr, r.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "args",
+    [["orbit", "--omega", "0.001", "--period", "256"], ["continue", "--from", "0.001", "--to", "0.01"]],
+)
+def test_a_long_orbit_or_branch_is_announced_at_once(tmp_path, args):
+    """At Ω = 0.001 a mesh period spans 1000 natural periods: minutes, announced before any work."""
+    p = subprocess.Popen(
+        [*GEARDYN, *args, "--out", str(tmp_path / "o")], stderr=subprocess.PIPE, text=True, **SIGINT_DEFAULT
+    )
+    try:
+        ready, _, _ = select.select([p.stderr], [], [], REFUSAL_S)
+        line = p.stderr.readline() if ready else ""
+        assert line.startswith("estimate: the P-") and " min" in line, line
+    finally:
+        p.send_signal(signal.SIGINT)
+        p.communicate(timeout=30)
+
+
 def test_map_above_the_memory_limit_is_refused_naming_the_store(tmp_path):
     store = tmp_path / "maps" / "m.zarr"
     r = geardyn("map", "--axis", "omega=0.9:1.0:10000000", "--axis", "mu=0:0.1:3", "--store", str(store))

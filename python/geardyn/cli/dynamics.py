@@ -157,8 +157,10 @@ def orbit(
 ):
     """Periodic orbit by shooting: Floquet multipliers, stability, impact sequence."""
     from geardyn.jobs import commands as jobs
+    from geardyn.jobs import sizing
 
     conf = _resolve(preset, config, sets)
+    _sized(out, sizing.orbit, omega, period)
     with _locked(out):
         s = _run(jobs.orbit, conf, out, omega, period, stiffness)
     _report(
@@ -200,8 +202,11 @@ def continue_(
 ):
     """Continue a periodic orbit in Ω: period doubling, folds, Neimark–Sacker, grazing."""
     from geardyn.jobs import commands as jobs
+    from geardyn.jobs import sizing
 
     conf = _resolve(preset, config, sets)
+    system = _run(jobs.system_of, conf, stiffness)  # a refused --stiffness: before --out is taken
+    _sized(out, sizing.continuation, system, start, end, period, step, threads)
     what = f"continuing the P-{period} orbit from Ω = {start:g} to {end:g}"
     with _locked(out), _status(as_json, what):
         s = _run(

@@ -136,9 +136,10 @@ command has succeeded: an interrupted or failed run leaves none of them (the con
 is there), a refused one no `--out` at all. Rerunning into the same `--out` (`--store` for
 `map`) replaces the finished results there, in every subcommand. What an interrupted run kept
 to continue from (the sweep checkpoints of `bifurcation`, `frequency-response` and `compare`,
-a `map` store) is never lost silently: `--resume` continues it (same inputs only),
-`--overwrite` discards it, and a run without either refuses; a damaged checkpoint or store is
-named with that remedy. `calibrate` continues from its evaluation log. The outputs below were
+a `map` store, `calibrate`'s evaluation log) is never lost silently: `--resume` continues it
+(same inputs only; `calibrate --resume` also extends a finished search to a larger `--budget`),
+`--overwrite` discards it, and a run without either refuses; a damaged checkpoint, store or
+log is named with that remedy. The outputs below were
 made by running the examples (on the machine that generated this page; timings vary).
 
 Ω grids (`--omega` of the sweeps, `--axis`, `--crack-depth`, `--spall-length`) are

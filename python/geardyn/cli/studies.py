@@ -13,7 +13,7 @@ import typer
 
 from geardyn.cli.app import _fail, _interrupted, _report, _resolve, _run, command
 from geardyn.cli.options import Config, Json, Out, Preset, Sets, Threads, _omega_grid
-from geardyn.cli.running import _locked, _unwritten
+from geardyn.cli.running import _locked, _sized, _unwritten
 from geardyn.io import outdir
 
 
@@ -128,10 +128,25 @@ def calibrate(
     threads: Annotated[
         int | None, typer.Option(help="worker threads (default: all cores; route: candidates at once)")
     ] = None,
+    resume: Annotated[
+        bool,
+        typer.Option(
+            "--resume",
+            help="continue the search in --out from its evaluation log (same inputs; a larger --budget "
+            "extends a finished one)",
+        ),
+    ] = False,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="discard the evaluation log in --out and start anew")
+    ] = False,
     out: Out = Path("out/calibrate"),
     as_json: Json = False,
 ):
-    """Search the unprinted parameters that best reproduce the paper's reported outcomes."""
+    """Search the unprinted parameters that best reproduce the paper's reported outcomes.
+
+    An interrupted search keeps its evaluations in OUT/evaluations.jsonl: --resume continues it,
+    --overwrite discards it, and a run without either refuses; a finished search's log is
+    replaced by a new search."""
     from rich.progress import Progress
 
     from geardyn.config import preset_path
@@ -154,10 +169,11 @@ def calibrate(
         settings = _run(cal.Settings, seed=seed, budget=budget, initial=min(initial, budget))
         search, kw = cal.calibrate, {"threads": threads}
     log = Path(out) / "evaluations.jsonl"
-    _run(cal.logged_evaluations, log, base, settings)  # another search's log: refused before any work
+    _sized(out, cal.search_estimate, base, settings, kw["threads"])
     for caution in () if as_json else cautions:
         typer.echo(f"warning: {caution}", err=True)
     with _locked(out), Progress(disable=as_json) as bar:
+        _run(cal.claim_log, log, base, settings, resume=resume, overwrite=overwrite)  # before any work
         task = bar.add_task("calibrate", total=settings.budget)
         try:
             result = _run(
@@ -170,11 +186,11 @@ def calibrate(
             )
         except KeyboardInterrupt:
             _interrupted(
-                f"the evaluations done are kept in {log} (the same command continues from them); "
-                + _unwritten(out, kept=(log.name,))
+                f"the evaluations done are kept in {log} (the same command with --resume continues "
+                f"from them); {_unwritten(out, kept=(log.name,))}"
             )
         result["warnings"] = cautions
-        outdir.write_text(Path(out) / "best.json", to_json(result))
+        outdir.write_text(Path(out) / cal.BEST_FILE, to_json(result))
     written = {"files": outdir.result_files(out)}
     if write_preset:
         cal.write_preset(preset_path(preset or "chen2026"), result)

@@ -11,17 +11,37 @@ from geardyn.io.datasets import config_attrs, config_summary, to_json, write_net
 from geardyn.io.outdir import result_files, write_text
 from geardyn.jobs.common import system_of
 
+#: The sweep a shooting guess comes from (`_guess`): its values up to Ω, mesh periods discarded per
+#: value, and recorded per period n of the orbit.
+GUESS_VALUES, GUESS_TRANSIENT, GUESS_RECORD = 11, 500, 16
+#: The brute-force sweep `geardyn continue` draws its branches over: values, and its periods.
+COMPARISON_VALUES = 201
+COMPARISON = {"transient": 500, "record": 100, "lyapunov_periods": 200}
 
-def _guess(system, omega, period, transient=500):
+
+def guess_grid(omega: float) -> np.ndarray:
+    """The Ω values of a shooting guess's sweep: from 0.05 below Ω (inside the core's range) up to it."""
+    from geardyn.engine.options import OMEGA_MIN
+
+    return np.linspace(max(OMEGA_MIN, omega - 0.05), omega, GUESS_VALUES)
+
+
+def _guess(system, omega, period, transient=GUESS_TRANSIENT):
     """A shooting guess: the state after a continuation sweep up to Ω from 0.05 below (settles on
     the attractor an up sweep shows there; a start from rest right at Ω can wander chaotically
     for thousands of periods first)."""
     from geardyn.analysis.floquet import orbit_guess
     from geardyn.analysis.sweep import bifurcation as sweep
-    from geardyn.engine.options import OMEGA_MIN
 
-    grid = np.linspace(max(OMEGA_MIN, omega - 0.05), omega, 11)
-    ds = sweep(system, grid, transient=transient, record=16 * period, lyapunov_periods=0, chain_length=11)
+    record = GUESS_RECORD * period
+    ds = sweep(
+        system,
+        guess_grid(omega),
+        transient=transient,
+        record=record,
+        lyapunov_periods=0,
+        chain_length=GUESS_VALUES,
+    )
     return orbit_guess(ds, omega)
 
 
@@ -75,7 +95,7 @@ def continuation(
     stiffness: str | None = None,
     step: float = 1e-3,
     switch: bool = True,
-    sweep_points: int = 201,
+    sweep_points: int = COMPARISON_VALUES,
     threads: int | None = None,
     through_grazing: bool = False,
 ) -> dict:
@@ -100,14 +120,7 @@ def continuation(
         through_grazing=through_grazing,
     )
     lo, hi = sorted((omega_start, omega_end))
-    bf = sweep(
-        system,
-        np.linspace(lo, hi, sweep_points),
-        transient=500,
-        record=100,
-        lyapunov_periods=200,
-        threads=threads,
-    )
+    bf = sweep(system, np.linspace(lo, hi, sweep_points), **COMPARISON, threads=threads)
     bf = bf.assign_attrs(config_attrs(config))
     write_netcdf(bf, out / "bifurcation.nc")
     for k, br in enumerate(branches):

@@ -54,6 +54,17 @@ CSV_FIELD_BYTES = 17
 #: Seconds to write one byte of the time-series tables (`jobs.write_response_tables`: a 35 MB
 #: CSV of 2000 periods × 64 samples, with its Parquet, in 4.2 s on the 2-core machine, shared).
 CSV_SECONDS_PER_BYTE = 1.2e-7
+#: A sweep's lead-in (analysis.sweep.start: the start of its chain below the grid, found and
+#: led in to it), in values of the sweep: measured 0.05–2.9 s at Ω = 2–0.3, 0.4 s at Ω = 1,
+#: about 35 values of 900 periods there.
+LEAD_IN_VALUES = 40
+#: Shooting an orbit (Newton on the tangent flow, its minimal period, its dataset), in plain mesh
+#: periods per period of the orbit: 2–4 ms measured at P-1, Ω = 0.5–2.
+SHOOTING_PERIODS = 300
+#: A point of a continued branch (the corrector's shootings, ∂G/∂Ω by central differences, the
+#: half-period shift, the orbit's section points, refinements), in plain mesh periods per period
+#: of the orbit: 33 ms per point measured at Ω = 0.95, 65 ms at Ω = 0.5 (P-1).
+CONTINUATION_PERIODS = 4000
 #: Bytes of the figures a command draws (PNG, a few hundred kB each).
 FIGURE_BYTES = 500_000
 #: A request estimated to take longer than this (seconds) is announced when it starts.
@@ -167,8 +178,10 @@ def sweep_dataset_bytes(system, n: int, directions: int, record: int, signal: bo
 
 def sweep_seconds(grid, directions: int, periods: int, threads) -> float:
     """Every value of the Ω `grid` in every direction, `periods` mesh periods each (transient,
-    record and, for aperiodic values, at most the Lyapunov estimate's)."""
-    return core_seconds(len(grid) * directions * periods, threads, grid)
+    record and, for aperiodic values, at most the Lyapunov estimate's), and the lead-in of its
+    chain (one thread)."""
+    lead_in = core_seconds(LEAD_IN_VALUES * periods, 1, np.min(grid))
+    return core_seconds(len(grid) * directions * periods, threads, grid) + lead_in
 
 
 def bifurcation(systems, grid, directions: int, periods: int, record: int, threads=None) -> Estimate:
@@ -281,3 +294,35 @@ def parameter_map(points: int, periods: int, threads=None, omega=1.0) -> Estimat
         core_seconds(points * periods, threads, omega),
         {"store": store},
     )
+
+
+def orbit(omega: float, period: int) -> Estimate:
+    """`geardyn orbit` at Ω: its guess (a short sweep up to Ω, jobs.orbits.guess_grid) and the
+    shooting; orbit.nc (one period of samples), orbit.json and two figures."""
+    from geardyn.jobs.orbits import GUESS_RECORD, GUESS_TRANSIENT, GUESS_VALUES, guess_grid
+
+    period = max(1, period)
+    guess = core_seconds(GUESS_VALUES * (GUESS_TRANSIENT + GUESS_RECORD * period), 1, guess_grid(omega))
+    seconds = guess + core_seconds(SHOOTING_PERIODS * period, 1, omega)
+    return Estimate(f"the P-{period} orbit at Ω = {omega:g}", 10**7, 2 * FIGURE_BYTES + 10**6, seconds)
+
+
+def continuation(system, start: float, end: float, period: int, step: float, threads=None) -> Estimate:
+    """`geardyn continue` from Ω = `start` to `end`: its guess, the branches (about 1.5 × twice
+    the range's steps of points, at most max_points), the brute-force sweep beneath them
+    (bifurcation.nc) and the figures."""
+    from geardyn.jobs.orbits import COMPARISON, COMPARISON_VALUES
+
+    period = max(1, period)
+    lo, hi = sorted((start, end))
+    steps = abs(end - start) / step if step > 0 else 0.0
+    points = 1.5 * min(400, 2 * steps)
+    grid = np.linspace(lo, hi, COMPARISON_VALUES)
+    sweep = sweep_seconds(grid, 1, sum(COMPARISON.values()), threads)
+    seconds = (
+        orbit(start, period).seconds + core_seconds(points * CONTINUATION_PERIODS * period, 1, grid) + sweep
+    )
+    data = sweep_dataset_bytes(system, COMPARISON_VALUES, 1, COMPARISON["record"])
+    parts = {"bifurcation.nc": data, "branches": int(points) * 2000, "figures": 2 * FIGURE_BYTES}
+    what = f"the P-{period} branch from Ω = {start:g} to {end:g}"
+    return Estimate(what, DATASET_COPIES * data, sum(parts.values()), seconds, parts)

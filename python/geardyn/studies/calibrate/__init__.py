@@ -51,7 +51,7 @@ from geardyn.studies.calibrate.candidates import (
     to_unit,
 )
 from geardyn.studies.calibrate.landscape import route_influence, route_map
-from geardyn.studies.calibrate.log import log_records, logged_evaluations, search_of
+from geardyn.studies.calibrate.log import BEST_FILE, claim_log, log_records, logged_evaluations, search_of
 from geardyn.studies.calibrate.record import (
     CALIBRATED,
     REPLACES,
@@ -78,7 +78,7 @@ from geardyn.studies.calibrate.route_scoring import (
     route_terms,
     stability_margins,
 )
-from geardyn.studies.calibrate.search import calibrate, route_evaluations, search_route
+from geardyn.studies.calibrate.search import calibrate, route_evaluations, search_estimate, search_route
 from geardyn.studies.calibrate.sweep_scoring import (
     DEFAULT_SETTINGS,
     SPECTRAL_QP_FRACTION,
@@ -90,6 +90,7 @@ from geardyn.studies.calibrate.sweep_scoring import (
 )
 
 __all__ = [
+    "BEST_FILE",
     "PAPER_SEQUENCE",
     "ROUTE_TARGETS",
     "TARGETS",
@@ -115,6 +116,7 @@ __all__ = [
     "agreement",
     "apply",
     "calibrate",
+    "claim_log",
     "from_unit",
     "inertia_bounds",
     "log_records",
@@ -134,6 +136,7 @@ __all__ = [
     "route_terms",
     "route_unknowns",
     "scored_class",
+    "search_estimate",
     "search_of",
     "search_route",
     "stability_margins",

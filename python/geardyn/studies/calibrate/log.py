@@ -1,12 +1,13 @@
-"""The evaluation log of a search: which search an evaluation belongs to, and the records a
-rerun replays (a damaged or foreign log refused with the remedy)."""
+"""The evaluation log of a search: which search an evaluation belongs to, the records a
+resumed search replays (a damaged or foreign log refused with the remedy), and the claim of a
+log by the rule every kept work follows (`claim_log`)."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
-from geardyn.io.outdir import fingerprint, write_text
+from geardyn.io.outdir import fingerprint, in_use_error, write_text
 from geardyn.model.system import GearBearingSystem
 from geardyn.studies.calibrate.route_scoring import RouteSettings
 from geardyn.studies.calibrate.sweep_scoring import Settings
@@ -40,10 +41,58 @@ def logged_evaluations(
         differ = [f"{k} {theirs[k]} there, {v} here" for k, v in settings.items() if theirs.get(k, v) != v]
         why = "; ".join(differ) or "another config or geardyn version"
         raise ValueError(
-            f"{log} holds the evaluations of another search ({why}): give another --out to start "
-            "this one there, or delete the log to discard that search"
+            f"{log} holds the evaluations of another search ({why}): overwrite=True (--overwrite) "
+            "discards that search, or give another --out to start this one there"
         )
     return records
+
+
+#: The result of a finished search, beside its log in the search's --out.
+BEST_FILE = "best.json"
+
+
+def claim_log(
+    log: str | Path,
+    base: GearBearingSystem,
+    settings: Settings | RouteSettings,
+    resume=False,
+    overwrite=False,
+) -> None:
+    """Claim the evaluation log of a search for this one, by the rule every kept work follows
+    (a sweep's checkpoint, a map's store; `outdir.in_use_error`): the log of a finished search
+    (its BEST_FILE beside it counts the log's evaluations) is a finished result, replaced by a
+    new search (`resume` continues it if it is this search's: a larger budget extends it); an
+    interrupted search's log is continued with `resume` (this search's only), discarded with
+    `overwrite`, else refused: neither silent reuse nor silent loss."""
+    if resume and overwrite:
+        raise ValueError("resume=True continues a search's log and overwrite=True discards it: give one")
+    log = Path(log)
+    if not log.is_file():
+        return
+    if overwrite:
+        log.unlink()
+        return
+    records = log_records(log)  # a damaged log: refused, naming it and the remedy
+    search, _ = search_of(base, settings)
+    same = all(r.get("search") == search for r in records)
+    if same and resume:
+        return
+    if not records or (_finished(log, records) and not resume):
+        log.unlink()
+        return
+    if not same:
+        logged_evaluations(log, base, settings)  # refused, naming the settings that differ
+    raise in_use_error(log, "search log", same=same, resume=resume)
+
+
+def _finished(log: Path, records: list[dict]) -> bool:
+    """Whether the search of `records` ended: its result beside the log names it and counts
+    them all (an interrupted rerun appends to the log, the earlier result stays)."""
+    try:
+        result = json.loads((log.parent / BEST_FILE).read_text())
+        return result["best"]["search"] == records[-1].get("search") and result["evaluations"] == len(records)
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
 
 
 def log_records(log: Path | None) -> list[dict]:

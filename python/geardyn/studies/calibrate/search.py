@@ -20,7 +20,35 @@ from geardyn.studies.calibrate.candidates import (
 )
 from geardyn.studies.calibrate.log import logged_evaluations, search_of
 from geardyn.studies.calibrate.route_scoring import DEFAULT_ROUTE, RouteSettings, route_objective
-from geardyn.studies.calibrate.sweep_scoring import DEFAULT_SETTINGS, Settings, objective
+from geardyn.studies.calibrate.sweep_scoring import DEFAULT_SETTINGS, Settings, objective, objective_grid
+
+#: Seconds of one route evaluation (a candidate's continuation route over ROUTE_RANGE and its
+#: disengagement runs): 0.08–0.84 s, mean 0.42 s, measured on the first 7 candidates of seed
+#: 2026 (`geardyn calibrate --budget 1 --popsize 1 --threads 1`, their logged `seconds`).
+ROUTE_SECONDS = 0.5
+#: Bytes of one evaluation in the log (JSON: its candidate, terms, branches): 1.3–1.6 kB measured.
+LOG_RECORD_BYTES = 2000
+#: Memory of a search beyond the command's own (its imports, one candidate's runs at a time per
+#: thread): 150 MB peak resident measured for a route search, 54 MB for `geardyn --version`.
+SEARCH_MEMORY = 10**8
+
+
+def search_estimate(base: GearBearingSystem, settings: Settings | RouteSettings, threads: int | None):
+    """What a search takes (geardyn.jobs.sizing.Estimate): its evaluations (a route search's whole
+    generations, `route_evaluations`), each a route (ROUTE_SECONDS, `threads` at once) or a
+    sweep of the objective's grid (sizing.sweep_seconds); its log and best.json."""
+    from geardyn.jobs import sizing
+
+    if isinstance(settings, RouteSettings):
+        evaluations = route_evaluations(settings, len(route_unknowns(base)))
+        seconds = evaluations * ROUTE_SECONDS / max(1, threads or 1)
+    else:
+        evaluations = settings.budget
+        periods = settings.transient + settings.record
+        seconds = evaluations * sizing.sweep_seconds(objective_grid(settings), 1, periods, threads)
+    disk = (evaluations + 1) * LOG_RECORD_BYTES
+    parts = {"evaluations.jsonl": evaluations * LOG_RECORD_BYTES, "best.json": LOG_RECORD_BYTES}
+    return sizing.Estimate(f"{evaluations} evaluations", SEARCH_MEMORY, disk, seconds, parts)
 
 
 def _candidate(i: int, s: Settings, history: list[dict]) -> dict:

@@ -67,11 +67,16 @@ class Settings(BaseModel):
 DEFAULT_SETTINGS = Settings()
 
 
+def objective_grid(s: Settings) -> np.ndarray:
+    """The Ω values of the objective's sweep: `s.points` over the paper's window [0.95, 1.0]."""
+    return np.round(np.linspace(0.95, 1.0, s.points), 6)
+
+
 def objective(system: GearBearingSystem, s: Settings, threads: int | None = None) -> dict:
     """J and its parts for one candidate (see the module docstring)."""
     from geardyn.analysis.sweep import bifurcation
 
-    grid = np.round(np.linspace(0.95, 1.0, s.points), 6)
+    grid = objective_grid(s)
     ds = bifurcation(
         system,
         grid,
