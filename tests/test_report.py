@@ -272,6 +272,47 @@ def test_omega_is_refused_for_a_report_compared_with_the_paper(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.parametrize("omega", ["0.001:0.01:3", "0.5,1000"])
+def test_omega_outside_what_a_report_can_analyse_is_refused_up_front(omega, tmp_path):
+    """Ω at the core's ends passed the range check, ran the whole report and failed in its last
+    part (the continuation's derivative at Ω = 0.0009999), leaving folders behind: refused at
+    once, the option, the unit and the range named, no --out."""
+    config = tmp_path / "mypair.toml"
+    config.write_text(OWN_PAIR)
+    out = tmp_path / "a" / "report"
+    cmd = [str(GEARDYN), "paper", "--quick", "--config", str(config), "--omega", omega, "--out", str(out)]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "--omega" in r.stderr and "dimensionless" in r.stderr and "[0.002, 999.999]" in r.stderr, r.stderr
+    assert not (tmp_path / "a").exists()
+
+
+def test_the_window_a_report_can_analyse_reaches_within_a_step_of_the_cores_range():
+    from geardyn.config import resolve
+    from geardyn.studies.report import check_window_request, window_range
+
+    lo, hi = window_range()
+    config = resolve("ks1991")
+    assert list(check_window_request(config, False, [lo, hi])) == [lo, hi]
+    with pytest.raises(ValueError, match="--omega"):
+        check_window_request(config, False, [lo / 2, hi])
+
+
+def test_the_continuation_stays_in_the_window(tmp_path):
+    """The branch of another config's report is followed over its window (ks1991: P-1 from Ω =
+    0.6), not on up to the paper's Ω = 1."""
+    out = tmp_path / "report"
+    cmd = [str(GEARDYN), "paper", "--quick", "--preset", "ks1991", "--omega", "0.6:0.7:11", "--out", str(out)]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    omega = read_netcdf(out / "data" / "bifurcation_dtvms.nc").omega.values
+    branches = sorted((out / "data").glob("branch_*.nc"))
+    assert branches
+    for f in branches:
+        w = read_netcdf(f).omega.values
+        assert omega.min() - 1e-9 <= w.min() and w.max() <= omega.max() + 1e-9, (f.name, w.min(), w.max())
+
+
 def test_compare_paper_puts_the_paper_beside_another_config(forced_report):
     md = (forced_report / "README.md").read_text()
     assert md.startswith("# geardyn: Chen et al.")

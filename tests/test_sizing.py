@@ -228,11 +228,13 @@ def test_the_api_and_the_cli_refuse_a_response_by_one_estimate(tmp_path):
 )
 def test_the_time_of_a_period_grows_as_omega_falls(estimate):
     """A mesh period spans 1/Ω natural periods, and the solver's steps follow the natural
-    dynamics: the estimated time grows about as 1/Ω (today's constant cost per period
-    underestimated Ω = 0.3 by 4× against Ω = 1)."""
+    dynamics: the estimated time of a period at Ω = 0.3 is about twice that at Ω = 1 (measured
+    2.25 for a plain period, 2.5 in a sweep; less for a response, whose files cost the same at any
+    Ω), at Ω = 2 about 0.7 of it (0.63, 0.71); the constant
+    cost per period of before gave 1."""
     system = jobs.system_of(config.resolve(None, None, None))
     low, mid, high = (estimate(system, om).seconds for om in (0.3, 1.0, 2.0))
-    assert 2 < low / mid < 3.4 and 1.3 < mid / high < 2.01, (low, mid, high)
+    assert 1.4 < low / mid < 2.6 and 1.1 < mid / high < 1.6, (low, mid, high)  # (response: its files)
 
 
 def sizing_of():
@@ -245,8 +247,8 @@ def sizing_of():
 @pytest.mark.parametrize("omega", [0.3, 0.5, 1.0, 2.0])
 def test_the_time_estimate_is_about_right_across_omega(omega, tmp_path):
     """The estimate of a long trajectory against its core time, within a factor of 3 either way
-    (measured within 1.6: 19.6, 17.9, 8.7, 5.5 µs per period at Ω = 0.3, 0.5, 1, 2, estimated 29,
-    17.5, 8.75, 4.4 µs)."""
+    (measured within 1.4: 19.6, 17.9, 8.7, 5.5 µs per period at Ω = 0.3, 0.5, 1, 2, estimated 18,
+    13.3, 9.5, 7.2 µs)."""
     from geardyn.jobs import sizing
 
     periods = 50_000

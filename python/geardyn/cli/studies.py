@@ -67,6 +67,7 @@ def paper(
     log = (lambda m: typer.echo(m, err=True)) if as_json else typer.echo
     name = Path(config).stem if config else preset
     both = not one_basis and config is None and not sets and (preset or PAPER_PRESET) == PAPER_PRESET
+    _sized(out, report.report_estimate, conf, quick, grid, threads, 2 if both else 1, compare_paper)
     with _locked(out):
         if both:
             s = _run(report.build_both, conf, out, quick=quick, threads=threads, log=log)

@@ -14,14 +14,17 @@ the API's `check_memory` refuses with too); a Zarr map's from its variable table
 files geardyn writes are uncompressed, so a file is its variables' bytes plus a small overhead;
 text takes TEXT_BYTES per value beyond its characters.
 
-The time is mesh periods × `seconds_per_period(Ω)` over the threads: RHS evaluations per period,
-about RHS_PER_PERIOD_OMEGA / Ω (a mesh period spans 1/Ω natural periods, and the steps follow
-the natural dynamics), × SECONDS_PER_RHS; recorded samples add SECONDS_PER_SAMPLE each. Measured
-on the 2-core machine (shared; `geardyn disengagement --periods 50000 --json`, its core_time_s,
-and `gd.bifurcation` of 20 and 80 values, one thread, the difference per period) at Ω = 0.3, 0.5,
-1, 2: a plain period 19.6, 17.9, 8.7, 5.5 µs, a sweep's 31, 33, 12.6, 8.9 µs (transient, record
-and the Lyapunov estimate of its chaotic values), against 29, 17.5, 8.75, 4.4 µs estimated:
-within a factor of 2 either way ("about": within a factor of a few; docs/performance.md).
+The time is mesh periods × `seconds_per_period(Ω)` over the threads: RHS evaluations per period
+(`rhs_per_period`: RHS_FLOOR + RHS_AT_UNIT_OMEGA · Ω^−RHS_EXPONENT, since a mesh period spans 1/Ω
+natural periods whose dynamics the steps follow, the quasi-static motion below Ω ≈ 0.1 taking
+longer steps, and the mesh's breakpoints and events setting a floor per period) × SECONDS_PER_RHS;
+recorded samples add SECONDS_PER_SAMPLE each. Measured on the 2-core machine (shared), one
+thread: RHS per period of `gd.simulate` on chen2026 and ks1991 at Ω = 0.002–20 (the law within
+0.6–2.1 of every one); a plain period (`geardyn disengagement --periods 50000 --json`, its
+core_time_s) 19.6, 17.9, 8.7, 5.5 µs at Ω = 0.3, 0.5, 1, 2, a sweep's (`gd.bifurcation` of 20
+and 80 values, the difference per period: transient, record and the Lyapunov estimate of its
+chaotic values) 31, 33, 12.6, 8.9 µs, against 18, 13.3, 9.5, 7.2 µs estimated: within a factor of
+2.5 either way ("about": within a factor of a few; docs/performance.md).
 """
 
 from __future__ import annotations
@@ -39,9 +42,10 @@ from geardyn.engine.options import DATASET_COPIES
 #: and ks1991 at Ω = 0.3–2, from their solver_wall_time_s / solver_rhs_evals; docs/performance.md
 #: 30–34 ns on the reference machine).
 SECONDS_PER_RHS = 35e-9
-#: RHS evaluations per mesh period × Ω: Ω × RHS per period measured 165–220 on chen2026 and
-#: 170–500 on ks1991 (its quasi-periodic Ω = 2) at Ω = 0.3–2, dop853 rtol 1e-8.
-RHS_PER_PERIOD_OMEGA = 250
+#: RHS evaluations per mesh period (`rhs_per_period`), dop853 at rtol 1e-8: a fit of the counts
+#: of chen2026 and ks1991 at Ω = 0.002–20 (25018 and 15446 at Ω = 0.002, 172 and 277 at Ω = 1,
+#: 142 and 214 at Ω = 20; least squares in log: 116 + 147 Ω^−0.83).
+RHS_FLOOR, RHS_AT_UNIT_OMEGA, RHS_EXPONENT = 120, 150, 0.8
 #: Seconds per recorded sample beyond the integration (the dense output there, its row of the
 #: dataset): chen2026 at Ω = 1, 128 samples per period: 20 µs per period against 8.7 without.
 SECONDS_PER_SAMPLE = 1e-7
@@ -125,11 +129,18 @@ def csv_bytes(columns: int, rows: int) -> int:
     return columns * rows * CSV_FIELD_BYTES
 
 
+def rhs_per_period(omega) -> np.ndarray:
+    """RHS evaluations of a mesh period at Ω (values of the core's range; others at its ends)."""
+    from geardyn.engine.options import OMEGA_MAX, OMEGA_MIN
+
+    w = np.clip(np.asarray(omega, dtype=float), OMEGA_MIN, OMEGA_MAX)
+    return RHS_FLOOR + RHS_AT_UNIT_OMEGA * w**-RHS_EXPONENT
+
+
 def seconds_per_period(omega=1.0) -> float:
     """Core seconds of one mesh period of a trajectory at Ω (a grid of Ω: the mean over its
-    values): RHS_PER_PERIOD_OMEGA / Ω RHS evaluations of SECONDS_PER_RHS each."""
-    inverse = float(np.mean(1 / np.maximum(np.asarray(omega, dtype=float), 1e-3)))
-    return SECONDS_PER_RHS * RHS_PER_PERIOD_OMEGA * inverse
+    values): `rhs_per_period` RHS evaluations of SECONDS_PER_RHS each."""
+    return SECONDS_PER_RHS * float(np.mean(rhs_per_period(omega)))
 
 
 def core_seconds(periods: float, threads: int | None = None, omega=1.0) -> float:
@@ -307,22 +318,32 @@ def orbit(omega: float, period: int) -> Estimate:
     return Estimate(f"the P-{period} orbit at Ω = {omega:g}", 10**7, 2 * FIGURE_BYTES + 10**6, seconds)
 
 
+def branch_points(start: float, end: float, step: float) -> float:
+    """Points of the branches continued from Ω = `start` to `end` in arclength steps `step`:
+    about 1.5 × twice the range's steps (the steps adapt and halve, a grazing is refined, a
+    doubled branch switched to), at most max_points (400); 155 measured from 0.952 to 0.99,
+    126 from 0.5 to 0.6 (P-1, step 1e-3)."""
+    steps = abs(end - start) / step if step > 0 else 0.0
+    return 1.5 * min(400, 2 * steps)
+
+
+def branch_seconds(start: float, end: float, period: int, step: float) -> float:
+    """Continuing the P-`period` orbit from Ω = `start` to `end` (`branch_points`)."""
+    points = branch_points(start, end, step)
+    return core_seconds(points * CONTINUATION_PERIODS * max(1, period), 1, np.linspace(start, end, 11))
+
+
 def continuation(system, start: float, end: float, period: int, step: float, threads=None) -> Estimate:
-    """`geardyn continue` from Ω = `start` to `end`: its guess, the branches (about 1.5 × twice
-    the range's steps of points, at most max_points), the brute-force sweep beneath them
-    (bifurcation.nc) and the figures."""
+    """`geardyn continue` from Ω = `start` to `end`: its guess, the branches (`branch_points`),
+    the brute-force sweep beneath them (bifurcation.nc) and the figures."""
     from geardyn.jobs.orbits import COMPARISON, COMPARISON_VALUES
 
     period = max(1, period)
-    lo, hi = sorted((start, end))
-    steps = abs(end - start) / step if step > 0 else 0.0
-    points = 1.5 * min(400, 2 * steps)
-    grid = np.linspace(lo, hi, COMPARISON_VALUES)
+    grid = np.linspace(*sorted((start, end)), COMPARISON_VALUES)
     sweep = sweep_seconds(grid, 1, sum(COMPARISON.values()), threads)
-    seconds = (
-        orbit(start, period).seconds + core_seconds(points * CONTINUATION_PERIODS * period, 1, grid) + sweep
-    )
+    seconds = orbit(start, period).seconds + branch_seconds(start, end, period, step) + sweep
     data = sweep_dataset_bytes(system, COMPARISON_VALUES, 1, COMPARISON["record"])
-    parts = {"bifurcation.nc": data, "branches": int(points) * 2000, "figures": 2 * FIGURE_BYTES}
+    branches = int(branch_points(start, end, step)) * 2000
+    parts = {"bifurcation.nc": data, "branches": branches, "figures": 2 * FIGURE_BYTES}
     what = f"the P-{period} branch from Ω = {start:g} to {end:g}"
     return Estimate(what, DATASET_COPIES * data, sum(parts.values()), seconds, parts)

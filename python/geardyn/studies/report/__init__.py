@@ -21,7 +21,7 @@ from geardyn.studies.report.document import Report
 from geardyn.studies.report.findings import rk4_text
 from geardyn.studies.report.interactive import interactive_points
 from geardyn.studies.report.markdown import heading_and_intro
-from geardyn.studies.report.plan import Resolution, check_window_request
+from geardyn.studies.report.plan import Resolution, check_window_request, report_estimate, window_range
 from geardyn.studies.report.tables import USED_TABLES, parameter_rows, table1
 
 __all__ = [
@@ -38,7 +38,9 @@ __all__ = [
     "interactive_points",
     "models_of",
     "parameter_rows",
+    "report_estimate",
     "rk4_text",
     "system_of",
     "table1",
+    "window_range",
 ]

@@ -143,7 +143,7 @@ def continuation_finding(rep: Report, config: dict, bif: dict, res: Resolution) 
     system = system_of(config, "dtvms")
     d = bif["dtvms"].sel(direction="up")
     omega, motion = d.omega.values, d.motion.values
-    p1 = np.flatnonzero(motion == "P-1")
+    p1 = np.flatnonzero(motion[:-1] == "P-1")  # a branch needs a start below the window's end
     if p1.size == 0:
         return "### 4. Exact bifurcation points\n\nNo P-1 motion in the diagram to start a branch from."
     i = int(p1[0])
@@ -151,7 +151,7 @@ def continuation_finding(rep: Report, config: dict, bif: dict, res: Resolution) 
         start = periodic_orbit(system, float(omega[i]), 1, d.final_state.values[i])
         branches = continue_orbit(
             system,
-            (float(omega[i]), 1.0),
+            (float(omega[i]), float(omega[-1])),  # over the window, up to its end
             1,
             start.state,
             step=res.continuation_step,

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from geardyn.engine.options import check_omegas
+from geardyn.engine.options import OMEGA_MAX, OMEGA_MIN, check_omegas
 from geardyn.figures import plots
 from geardyn.io.datasets import write_netcdf
 from geardyn.io.paper import is_paper_config
@@ -143,9 +143,20 @@ def resonance_window(rep: Report, config: dict, res: Resolution, threads) -> tup
     return window, figure
 
 
+def window_range() -> tuple[float, float]:
+    """The Ω a report's window may span: the core's range less one arclength step of the
+    report's continuation at each end (Resolution.continuation_step, the same at any
+    resolution), where its predictor, its Ω derivative by central differences and the switch onto
+    a doubled branch step beyond the window (at Ω = 0.001 the report ran all its parts, then
+    failed in the last with the core's refusal of Ω = 0.0009999)."""
+    margin = Resolution().continuation_step
+    return OMEGA_MIN + margin, OMEGA_MAX - margin
+
+
 def check_window_request(config: dict, compare_paper: bool, omega):
     """The Ω values asked for a report's diagrams (None: its default window), checked: inside
-    the core's range, at least two, and only for a report not compared with the paper."""
+    the range the report can analyse (`window_range`), at least two, and only for a report not
+    compared with the paper."""
     if omega is None:
         return None
     if compare_paper or is_paper_config(config):
@@ -155,6 +166,14 @@ def check_window_request(config: dict, compare_paper: bool, omega):
             "give --omega only for another configuration, without --compare-paper"
         )
     grid = check_omegas(omega, "--omega")
+    lo, hi = window_range()
+    if grid.min() < lo or grid.max() > hi:
+        shown = f"{grid.min():g}" if grid.min() < lo else f"{grid.max():g}"
+        raise ValueError(
+            f"--omega: Ω = {shown} is outside [{lo:g}, {hi:g}], the Ω (dimensionless, ω_h/ω_n) a report "
+            f"can analyse: its continuation steps up to {lo - OMEGA_MIN:g} beyond its window, inside "
+            f"the core's [{OMEGA_MIN:g}, {OMEGA_MAX:g}]"
+        )
     if np.unique(grid).size < 2:
         raise ValueError(f"--omega: a diagram needs at least 2 distinct values of Ω, got {grid.size}")
     return np.sort(np.unique(grid))
@@ -169,3 +188,54 @@ def window_of(rep: Report, config: dict, res: Resolution, threads, omega) -> tup
     if omega is not None:
         return Window(np.asarray(omega, dtype=float), "as given (--omega)"), ""
     return resonance_window(rep, config, res, threads)
+
+
+#: What a report part takes beside its trajectories, measured on `paper --quick --one-basis`
+#: (18 s in all): the stiffness part (its potential-energy stiffness, Fourier fits and figures:
+#: 3 s), and each of its ~25 figures drawn and saved (~0.25 s).
+STIFFNESS_SECONDS, REPORT_FIGURES, FIGURE_SECONDS = 3.0, 25, 0.25
+#: Responses a report part runs (per stiffness model, one per state it shows: the paper's six).
+REPORT_RESPONSES = 12
+
+
+def report_estimate(config: dict, quick: bool, omega, threads, parts: int = 1, compare_paper: bool = False):
+    """What `geardyn paper` takes (a geardyn.jobs.sizing.Estimate), from what each part runs at
+    its resolution: the coarse frequency response that finds another pair's window, the
+    diagrams of both stiffness models up and down, the responses, the long runs of the
+    aperiodic states, the RK4 finding and the continuation over the window; `parts` reports
+    (2: the chen2026 preset's both bases). The window is `omega`, else the paper's for a report
+    compared with it, else unknown before the coarse run: sized as the paper's, about Ω = 1."""
+    from geardyn.engine.options import DATASET_COPIES
+    from geardyn.engine.simulate import response_bytes
+    from geardyn.jobs import sizing
+    from geardyn.model.system import STATE_NAMES
+
+    res = Resolution.quick() if quick else Resolution()
+    lo, hi = PAPER_WINDOW if omega is None else (float(np.min(omega)), float(np.max(omega)))
+    grid = np.linspace(lo, hi, res.points)
+    diagram = res.transient + res.record + res.lyapunov
+    seconds = 2 * sizing.sweep_seconds(grid, 2, diagram, threads)
+    if omega is None and not (compare_paper or is_paper_config(config)):
+        from geardyn.analysis.intervals import parse_range
+
+        coarse = res.resonance_transient + res.resonance_record
+        seconds += sizing.sweep_seconds(parse_range(RESONANCE_SEARCH), 2, coarse, threads)
+    response = (res.response_transient, res.response_periods, 128)
+    seconds += REPORT_RESPONSES * sizing.response_seconds(grid, *response)
+    aperiodic = res.transient + res.aperiodic_periods  # the long runs of chaos and quasi-periodic motion
+    seconds += 2 * sizing.core_seconds(aperiodic, 1, grid)
+    rk4 = np.linspace(lo, hi, res.rk4_points)
+    seconds += 2 * sizing.sweep_seconds(rk4, 1, res.transient + res.record, threads)
+    seconds += sizing.branch_seconds(lo, hi, 1, res.continuation_step)
+    seconds += STIFFNESS_SECONDS + REPORT_FIGURES * FIGURE_SECONDS
+    system = system_of(config, "dtvms")
+    sweep = sizing.sweep_dataset_bytes(system, res.points, 2, res.record)
+    samples = {"time": 128 * res.response_periods, "event": 0, "strobe": 0}
+    responses = REPORT_RESPONSES * response_bytes(len(STATE_NAMES[system.form]), samples)
+    disk = {
+        "datasets": parts * (3 * sweep + responses),
+        "figures": parts * REPORT_FIGURES * sizing.FIGURE_BYTES,
+    }
+    what = f"the report{' on both stiffness bases' if parts > 1 else ''} ({res.points} values of Ω)"
+    memory = DATASET_COPIES * sweep + 2 * sweep  # one diagram built, both held
+    return sizing.Estimate(what, memory, sum(disk.values()), parts * seconds, disk)
