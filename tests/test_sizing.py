@@ -315,15 +315,54 @@ def test_interrupt_of_a_large_sweep_ends_within_a_second(tmp_path, command):
     assert took < INTERRUPT_S, f"{took:.2f} s after SIGINT"
 
 
-def test_scheduler_that_does_not_answer_fails_within_its_timeout(tmp_path):
-    """The scheduler has 3 s to answer (it had 20 s): the error names the address and the wait.
-    (The command's wall time is not asserted: dask's imports alone took 4 s on a loaded machine.)"""
-    pytest.importorskip("distributed")
-    address = "tcp://127.0.0.1:9"  # discard port: nothing listens
-    r = geardyn(
-        "map", "--axis", "omega=0.9:1.0:4", "--store", str(tmp_path / "m.zarr"), "--scheduler", address
+#: A --scheduler that does not answer fails within this, from the command's start to its exit.
+SCHEDULER_S = 5.0
+
+
+@pytest.fixture
+def silent_address():
+    """The address of a port that takes no connection: a listener whose backlog is full, so
+    that a connect waits unanswered, as on an unroutable or firewalled host."""
+    import socket
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(0)
+    port = server.getsockname()[1]
+    queued = []
+    for _ in range(4):
+        c = socket.socket()
+        c.setblocking(False)
+        try:
+            c.connect(("127.0.0.1", port))
+        except BlockingIOError:
+            pass
+        queued.append(c)
+    time.sleep(0.2)
+    yield f"tcp://127.0.0.1:{port}"
+    for c in [*queued, server]:
+        c.close()
+
+
+@pytest.mark.parametrize("which", ["refused", "silent"])
+def test_scheduler_that_does_not_answer_fails_within_5_s(tmp_path, which, request):
+    """A plain TCP connect to the address comes before dask.distributed's import (seconds under
+    load): a refused address fails at once (within a second of the start-up; it waited for dask's
+    3 s before, 5.2 s in all on a loaded machine), one that does not answer when the wait is up;
+    exit 2, the address named, no store."""
+    address = "tcp://127.0.0.1:9" if which == "refused" else request.getfixturevalue("silent_address")
+    store = tmp_path / "maps" / "m.zarr"
+    started = time.monotonic()
+    geardyn("--version")
+    startup = time.monotonic() - started
+    started = time.monotonic()
+    r = geardyn("map", "--axis", "omega=0.9:1.0:4", "--store", str(store), "--scheduler", address)
+    took = time.monotonic() - started
+    assert r.returncode == 2 and f"--scheduler {address}: cannot connect" in r.stderr, r.stderr
+    assert took < (startup + 1.0 if which == "refused" else SCHEDULER_S), (
+        f"{took:.2f} s ({startup:.2f} s start-up)"
     )
-    assert r.returncode == 2 and address in r.stderr and "after 3 s" in r.stderr, r.stderr
+    assert not store.parent.exists()
 
 
 def test_sweep_estimate_is_the_size_of_its_dataset(tmp_path):

@@ -36,8 +36,46 @@ def parse_axis(text: str) -> tuple[str, np.ndarray]:
         raise ValueError(f"--axis {name.strip()}: {exc}") from None
 
 
-#: How long a --scheduler has to answer (the import of dask.distributed comes on top, ~1 s).
-SCHEDULER_TIMEOUT = "3s"
+#: Seconds a --scheduler has to answer, counted from the command's start (after Python's own
+#: start-up, ~0.6 s): a plain TCP connect to its address first, before dask.distributed is
+#: imported (seconds under load), so that a refused address fails at once and one that does not
+#: answer within this; then the import and dask's handshake in what is left (at least
+#: SCHEDULER_LEAST_S).
+SCHEDULER_WAIT_S, SCHEDULER_LEAST_S = 4.0, 0.5
+
+
+def _scheduler_wait() -> float:
+    """Seconds left for the --scheduler to answer (SCHEDULER_WAIT_S from the command's start)."""
+    import time
+
+    from geardyn.cli.app import _INVOCATION
+
+    return max(SCHEDULER_LEAST_S, SCHEDULER_WAIT_S - (time.perf_counter() - _INVOCATION.started))
+
+
+def probe_scheduler(address: str, timeout: float) -> None:
+    """Refuse a --scheduler whose address takes no TCP connection within `timeout` seconds (a
+    refused or unreachable one at once), before dask.distributed is imported. Addresses of other
+    protocols than tcp/tls are left to dask."""
+    import socket
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    if parts.scheme not in ("tcp", "tls"):
+        return
+    try:
+        host, port = parts.hostname, parts.port or 8786
+    except ValueError:  # a port that is not a number
+        raise ValueError(f"--scheduler {address}: not an address tcp://host:port") from None
+    if not host:
+        raise ValueError(f"--scheduler {address}: not an address tcp://host:port")
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except TimeoutError:
+        raise ValueError(f"--scheduler {address}: cannot connect (no answer after {timeout:.2g} s)") from None
+    except OSError as exc:
+        raise ValueError(f"--scheduler {address}: cannot connect ({exc.strerror or exc})") from None
 
 
 def run_map(
@@ -80,6 +118,8 @@ def run_map(
         raise ValueError("give --scheduler ADDRESS or --workers N, not both")
     if workers is not None and workers < 1:
         raise ValueError(f"--workers must be ≥ 1, got {workers}")
+    if scheduler is not None:
+        probe_scheduler(scheduler, _scheduler_wait())  # before the imports of dask
     try:
         import dask.array  # noqa: F401  (the store's template)
         import zarr  # noqa: F401
@@ -117,7 +157,7 @@ def run_map(
                 client = Client(cluster)
             else:
                 try:
-                    client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
+                    client = Client(scheduler, timeout=f"{_scheduler_wait():.2f}s")
                 except OSError as exc:
                     raise ValueError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         ds = parameter_map(

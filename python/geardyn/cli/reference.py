@@ -159,8 +159,9 @@ its progress bar (sweeps, map, damage; a status line where the core gives no pro
 size: a sweep of more than 20 000 values (× directions) writes its partial dataset only when it
 ends, and after an interrupt keeps the chains already on disk (`--resume` goes on from them).
 `response --no-csv` writes no time-series tables and `--csv-stride N` every N-th sample
-(`response.nc` always holds every sample). `map --scheduler ADDRESS` gives the scheduler 3 s to
-answer, then fails naming the address (exit 2).
+(`response.nc` always holds every sample). `map --scheduler ADDRESS` fails naming the address
+(exit 2) when the scheduler does not answer within 4 s of the command's start: a plain TCP
+connect comes before dask is imported, so that a refused or unreachable address fails at once.
 
 ## The --json summary
 
