@@ -36,6 +36,7 @@ RUNS = {
     "plot": ["plot"],
     "paper": ["paper", "--quick", "--one-basis"],
     "calibrate": ["calibrate", "--budget", "400"],
+    "map": ["map", "--axis", "omega=0.95:0.96:3", "--axis", "mu=0:0.1:4", *SWEEP],
 }
 #: What an interrupted run may keep in --out: the work its --resume (or rerun) continues.
 KEPT = {"calibrate": {"evaluations.jsonl"}}
@@ -55,9 +56,14 @@ def response_nc(tmp_path_factory) -> Path:
     return out / "response.nc"
 
 
+def where_of(command: str, out: Path) -> list:
+    """Where a run writes: its --out (`map`: its --store inside, and the figure's --out)."""
+    return ["--store", out / "m.zarr", "--out", out] if command == "map" else ["--out", out]
+
+
 def args_of(command: str, out: Path, response_nc: Path) -> list:
     extra = [response_nc] if command == "plot" else []
-    return [*RUNS[command], *extra, "--out", out]
+    return [*RUNS[command], *extra, *where_of(command, out)]
 
 
 def written(out: Path) -> list[Path]:
@@ -101,9 +107,66 @@ def test_an_interrupted_run_leaves_no_result_file(command, tmp_path, response_nc
     code, err = run.wait(timeout=60), run.stderr.read()
     assert code == 130, (code, err[-2000:])
     assert "Traceback" not in err
-    assert set(results(out)) <= KEPT.get(command, set()), results(out)
+    assert not [r for r in results(out) if not kept(command, r)], results(out)
     assert not [p for p in written(out) if ".tmp" in p.name], "temporary files are removed"
     assert f"no result of this run was written to {out}" in err, err
+
+
+#: Per long-running subcommand: a request estimated above sizing.ANNOUNCE_S (so that its first
+#: line, the estimate, comes at once) that runs for tens of seconds or more, its --out appended
+#: (map: its --store, in --out).
+LONG = {
+    "response": ["response", "--transient", "2000000", "--periods", "100"],
+    "disengagement": ["disengagement", "--periods", "2000000"],
+    "bifurcation": ["bifurcation", "--omega", "0.9:1.0:4000"],
+    "frequency-response": ["frequency-response", "--omega", "0.5:1.5:4000"],
+    "orbit": ["orbit", "--omega", "0.005", "--period", "128"],
+    "continue": ["continue", "--from", "0.9", "--to", "1.2", "--step", "0.0005"],
+    "damage": ["damage", "--crack-depth", "0:0.002:400", "--transient", "200"],
+    "map": ["map", "--axis", "omega=0.9:1.0:400", "--axis", "mu=0:0.1:10"],
+    "compare": ["compare", "chen2026", "ks1991", "--omega", "0.5:1.5:3000"],
+    "calibrate": ["calibrate", "--budget", "400"],
+    "paper": ["paper", "--quick", "--one-basis"],
+}
+
+
+@pytest.mark.parametrize("command", list(LONG))
+def test_ctrl_c_ends_every_long_run_within_a_second(command, tmp_path):
+    """Every subcommand that can run long, at a size that runs for tens of seconds: SIGINT a
+    second after its first line (the estimate, at once): exit 130 within INTERRUPT_S (a second,
+    and half a second for a shared machine), a message, and no result file (only the work
+    --resume continues: checkpoints, the map's store, the calibration log)."""
+    from tests.test_sizing import INTERRUPT_S
+
+    out = tmp_path / "out"
+    run = subprocess.Popen(
+        [*GEARDYN, *map(str, [*LONG[command], *where_of(command, out)])],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        **SIGINT_DEFAULT,
+    )
+    try:
+        first = run.stderr.readline()
+        assert first.startswith("estimate: "), first
+        time.sleep(1.0)  # inside its work
+        assert run.poll() is None, run.stderr.read()
+        sent = time.monotonic()
+        run.send_signal(signal.SIGINT)
+        code = run.wait(timeout=30)
+        took = time.monotonic() - sent
+    finally:
+        run.kill()
+    err = run.stderr.read()
+    assert code == 130 and "interrupted" in err and "Traceback" not in err, (code, err[-2000:])
+    assert took < INTERRUPT_S, f"{took:.2f} s after SIGINT"
+    assert not [r for r in results(out) if not kept(command, r)], results(out)
+    assert not [p for p in written(out) if ".tmp" in p.name], "temporary files are removed"
+
+
+def kept(command: str, result: str) -> bool:
+    """Whether a file an interrupted run left in its --out is work its --resume continues."""
+    return result in KEPT.get(command, set()) or (command == "map" and result.startswith("m.zarr/"))
 
 
 def test_an_interrupted_rerun_leaves_the_earlier_results_whole(tmp_path):

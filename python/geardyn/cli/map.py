@@ -17,8 +17,9 @@ import typer
 
 from geardyn.cli.app import _fail, _interrupted, _report, _resolve, _run, command
 from geardyn.cli.options import Config, Json, Preset, Rtol, Sets, _increasing
-from geardyn.cli.running import _chain_progress, _sized
+from geardyn.cli.running import _chain_progress, _sized, _unwritten
 from geardyn.engine.options import CLASSIFICATION, NOT_SETTLED_HINT
+from geardyn.io import outdir
 from geardyn.io.datasets import config_attrs
 from geardyn.jobs import sizing
 
@@ -306,7 +307,9 @@ def map_(
         axes.get("omega", 1.0 if omega is None else omega),
         option="--store",
     )
-    with _chain_progress(as_json, unit="chunks") as bar:
+    figures = store.parent if out is None else out
+    # the figure takes its name once the whole command has succeeded, as every result does
+    with _chain_progress(as_json, unit="chunks") as bar, outdir.staged(figures):
         try:
             s = _run(
                 run_map,
@@ -329,7 +332,10 @@ def map_(
                 progress=lambda done, total: bar("map", done, total),
             )
         except KeyboardInterrupt:
-            _interrupted(f"finished chunks are kept in {store}; run again with --resume to continue")
+            _interrupted(
+                f"finished chunks are kept in {store}; run again with --resume to continue; "
+                + _unwritten(figures)
+            )
     lines = [
         f"{s['points']} points in {s['chunks_total']} chunks: {s['chunks_computed']} computed, "
         f"{s['chunks_reused']} reused from the store ({s['executor']}, {s['wall_time_s']:.1f} s, "
