@@ -149,8 +149,10 @@ values, increasing, each once (`1.0:0.9:11` is refused: the order of a sweep is 
 a map's `--axis` values increase too, each once (one value holds that parameter fixed).
 
 Every request is sized before anything is written (`geardyn.jobs.sizing`, from the layout of its
-results): memory, disk under `--out` (checkpoints, datasets, CSV) and time (mesh periods × a
-measured cost per period, "about": within a factor of a few). Above the memory limit
+results): memory, disk under `--out` (checkpoints, datasets, CSV) and time (mesh periods × the
+RHS evaluations of a period at its Ω, more as Ω falls, × a measured cost per evaluation;
+"about": within a factor of a few). `orbit`, `continue`, `calibrate` and `paper` are sized
+too. Above the memory limit
 (`GEARDYN_MEMORY_LIMIT`, bytes or with K, M, G; default half the available memory) or the free
 space at `--out` (`--store` for `map`) it is refused with the estimate (exit 2, no `--out`
 created). One estimated above 10 s is announced at once on stderr (`estimate: …`) and runs with
