@@ -186,14 +186,15 @@ def cpu_seconds(*args, cwd) -> tuple[float, subprocess.CompletedProcess]:
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), r
 
 
-def test_a_billion_period_response_is_refused_within_a_second(tmp_path):
+def test_a_billion_period_response_is_refused_at_once(tmp_path):
     startup, _ = cpu_seconds("--version", cwd=tmp_path)
     took, r = cpu_seconds("response", "--periods", "1000000000", "--out", tmp_path / "out", cwd=tmp_path)
     assert_clean_refusal(r)
     assert "GB" in r.stderr and "GEARDYN_MEMORY_LIMIT" in r.stderr
-    # within 2 s of CPU past start-up: sizing reads the layout of a response from a 2-period one
-    # (xarray's import is most of it), and nothing of the billion periods runs
-    assert took < startup + 2.0, (took, startup)
+    # within 0.5 s of CPU past start-up (0.1 s measured): sizing counts from the known layout of
+    # a response, without building one (a 2-period response and xarray's import took 0.8 s),
+    # and nothing of the billion periods runs
+    assert took < startup + 0.5, (took, startup)
 
 
 def test_the_memory_limit_is_configurable(tmp_path):
@@ -356,6 +357,17 @@ def test_reversed_single_and_repeated_omega_grids_are_refused(command, grid, wor
     assert_clean_refusal(r)
     assert f"--omega {grid}" in r.stderr and words in r.stderr, r.stderr
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("axis", ["omega=1.0:0.9:3", "omega=0.9,0.9,1.0", "mu=0.1:0:3"])
+def test_reversed_and_repeated_map_axes_are_refused(axis, tmp_path):
+    """As a sweep's --omega: a map's axis increases, each value once (a reversed Ω axis ran its
+    chains down, unannounced); one value is an axis held fixed, allowed."""
+    other = "mu=0,0.1" if axis.startswith("omega") else "omega=0.9:1:2"
+    r = geardyn("map", "--axis", axis, "--axis", other, "--store", tmp_path / "m" / "m.zarr", cwd=tmp_path)
+    assert_clean_refusal(r)
+    assert f"--axis {axis}" in r.stderr and "must increase" in r.stderr, r.stderr
+    assert not (tmp_path / "m").exists()
 
 
 def test_omega_grid_values_are_the_decimals_entered(tmp_path):

@@ -4,6 +4,7 @@ Through the real executable in a subprocess: the sizes are refused or announced 
 exists, and an interrupt is a signal to the process, as a terminal sends it."""
 
 import glob
+import json
 import math
 import os
 import select
@@ -49,6 +50,44 @@ def test_request_above_the_memory_limit_is_refused_before_out_exists(tmp_path, a
     assert "GEARDYN_MEMORY_LIMIT = 100M" in r.stderr and "of memory" in r.stderr
     assert "Traceback" not in r.stderr
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "args, what",
+    [
+        (["orbit", "--omega", "0.9"], "the P-1 orbit at Ω = 0.9"),
+        (["continue", "--from", "0.9", "--to", "0.95"], "the P-1 branch from Ω = 0.9 to 0.95"),
+        (["calibrate", "--budget", "1", "--popsize", "1"], "7 evaluations"),
+        (["paper", "--quick", "--one-basis"], "the report"),
+    ],
+    ids=lambda a: a[0] if isinstance(a, list) else "",
+)
+def test_orbits_and_studies_are_sized_too(tmp_path, args, what):
+    """`orbit`, `continue`, `calibrate` and `paper` are sized before they run, as the others:
+    above the limit (here 1 kB), refused with their estimate and no --out."""
+    out = tmp_path / "out"
+    r = geardyn(*args, "--out", str(out), memory="1K")
+    assert r.returncode == 2, r.stderr
+    assert what in r.stderr and "of memory" in r.stderr and "GEARDYN_MEMORY_LIMIT = 1K" in r.stderr, r.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    "args",
+    [["orbit", "--omega", "0.001", "--period", "256"], ["continue", "--from", "0.001", "--to", "0.01"]],
+)
+def test_a_long_orbit_or_branch_is_announced_at_once(tmp_path, args):
+    """At Ω = 0.001 a mesh period spans 1000 natural periods: minutes, announced before any work."""
+    p = subprocess.Popen(
+        [*GEARDYN, *args, "--out", str(tmp_path / "o")], stderr=subprocess.PIPE, text=True, **SIGINT_DEFAULT
+    )
+    try:
+        ready, _, _ = select.select([p.stderr], [], [], REFUSAL_S)
+        line = p.stderr.readline() if ready else ""
+        assert line.startswith("estimate: the P-") and " min" in line, line
+    finally:
+        p.send_signal(signal.SIGINT)
+        p.communicate(timeout=30)
 
 
 def test_map_above_the_memory_limit_is_refused_naming_the_store(tmp_path):
@@ -113,12 +152,123 @@ def test_response_estimate_is_the_size_of_its_files(tmp_path):
     )
     assert r.returncode == 0, r.stderr
     system = jobs.system_of(config.resolve(None, None, None))
-    parts = sizing.response(system, 50, periods, samples, stride).parts
+    parts = sizing.response(system, 0.992, 50, periods, samples, stride).parts
     assert (out / "response.nc").stat().st_size == pytest.approx(parts["response.nc"], rel=0.1)
     csv = (out / "time_series.csv").stat().st_size
     assert 1 / 1.5 < csv / parts["time_series.csv"] < 1.5
     rows = (out / "time_series.csv").read_text().count("\n")
     assert rows == 1 + math.ceil(periods * samples / stride)  # the header, every other sample
+
+
+@pytest.mark.parametrize("preset", ["chen2026", "ks1991"])  # the 3-DOF form, the torsional one
+def test_the_known_layout_of_a_response_is_its_datasets(preset):
+    """Sizing counts a response's bytes from its layout (engine.simulate.RESPONSE_LAYOUT), no
+    response built: the numbers of a built one, byte for byte, and its table's columns."""
+    from geardyn.engine.simulate import response_bytes, response_columns, simulate
+    from geardyn.io.datasets import table_of
+
+    system = jobs.system_of(config.resolve(preset, None, None))
+    ds = simulate(system, omega=0.9, transient=20, periods=30, samples_per_period=8)
+    numbers = {k: v for k, v in {**ds.coords, **ds.data_vars}.items() if v.dtype.kind in "fiub"}
+    n_state = ds.sizes["state"]
+    assert response_bytes(n_state, dict(ds.sizes)) == sum(v.nbytes for v in numbers.values())
+    assert response_columns(n_state) == len(table_of(ds, "time")[0])
+
+
+def test_the_api_and_the_cli_refuse_a_response_by_one_estimate(tmp_path):
+    """`gd.simulate`'s memory check (engine.options.check_memory) and the CLI's sizing use one
+    estimate (engine.options.response_memory): refused by both above it, by neither at it."""
+    from geardyn.engine.simulate import simulate
+    from geardyn.jobs import sizing
+
+    system = jobs.system_of(config.resolve(None, None, None))
+    estimate = sizing.response(system, 0.9, 10, 400, 64, None)
+    with pytest.raises(MemoryError, match="record fewer periods or samples"):
+        simulate(
+            system,
+            omega=0.9,
+            transient=10,
+            periods=400,
+            samples_per_period=64,
+            memory_limit=estimate.memory - 1,
+        )
+    simulate(
+        system, omega=0.9, transient=10, periods=400, samples_per_period=64, memory_limit=estimate.memory
+    )
+    r = geardyn(
+        "response",
+        "--omega",
+        "0.9",
+        "--transient",
+        "10",
+        "--periods",
+        "400",
+        "--samples",
+        "64",
+        "--no-csv",
+        "--out",
+        str(tmp_path / "r"),
+        memory=str(estimate.memory - 1),
+    )
+    assert r.returncode == 2 and "more memory than the limit" in r.stderr, r.stderr
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.parametrize(
+    "estimate",
+    [
+        lambda s, om: sizing_of().response(s, om, 100, 100_000, 2, None),
+        lambda s, om: sizing_of().disengagement(om, 100, 1000),
+        lambda s, om: sizing_of().bifurcation([s], [om, om * 1.01], 1, 900, 200),
+        lambda s, om: sizing_of().frequency_response(s, [om, om * 1.01], 2, 500, 100),
+        lambda s, om: sizing_of().damage(om, 3, 19, 20, 8, 64),
+        lambda s, om: sizing_of().parameter_map(100, 900, None, [om, om * 1.01]),
+    ],
+    ids=["response", "disengagement", "bifurcation", "frequency-response", "damage", "map"],
+)
+def test_the_time_of_a_period_grows_as_omega_falls(estimate):
+    """A mesh period spans 1/Ω natural periods, and the solver's steps follow the natural
+    dynamics: the estimated time of a period at Ω = 0.3 is about twice that at Ω = 1 (measured
+    2.25 for a plain period, 2.5 in a sweep; less for a response, whose files cost the same at any
+    Ω), at Ω = 2 about 0.7 of it (0.63, 0.71); the constant
+    cost per period of before gave 1."""
+    system = jobs.system_of(config.resolve(None, None, None))
+    low, mid, high = (estimate(system, om).seconds for om in (0.3, 1.0, 2.0))
+    assert 1.4 < low / mid < 2.6 and 1.1 < mid / high < 1.6, (low, mid, high)  # (response: its files)
+
+
+def sizing_of():
+    from geardyn.jobs import sizing
+
+    return sizing
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("omega", [0.3, 0.5, 1.0, 2.0])
+def test_the_time_estimate_is_about_right_across_omega(omega, tmp_path):
+    """The estimate of a long trajectory against its core time, within a factor of 3 either way
+    (measured within 1.4: 19.6, 17.9, 8.7, 5.5 µs per period at Ω = 0.3, 0.5, 1, 2, estimated 18,
+    13.3, 9.5, 7.2 µs)."""
+    from geardyn.jobs import sizing
+
+    periods = 50_000
+    r = geardyn(
+        "disengagement",
+        "--omega",
+        str(omega),
+        "--periods",
+        str(periods),
+        "--transient",
+        "100",
+        "--json",
+        "--out",
+        str(tmp_path / "d"),
+        memory="8G",
+    )
+    assert r.returncode == 0, r.stderr
+    took = json.loads(r.stdout)["core_time_s"]
+    estimated = sizing.disengagement(omega, 100, periods).seconds
+    assert 1 / 3 < estimated / took < 3, (estimated, took)
 
 
 def test_response_no_csv_writes_no_time_series(tmp_path):
@@ -165,15 +315,54 @@ def test_interrupt_of_a_large_sweep_ends_within_a_second(tmp_path, command):
     assert took < INTERRUPT_S, f"{took:.2f} s after SIGINT"
 
 
-def test_scheduler_that_does_not_answer_fails_within_its_timeout(tmp_path):
-    """The scheduler has 3 s to answer (it had 20 s): the error names the address and the wait.
-    (The command's wall time is not asserted: dask's imports alone took 4 s on a loaded machine.)"""
-    pytest.importorskip("distributed")
-    address = "tcp://127.0.0.1:9"  # discard port: nothing listens
-    r = geardyn(
-        "map", "--axis", "omega=0.9:1.0:4", "--store", str(tmp_path / "m.zarr"), "--scheduler", address
+#: A --scheduler that does not answer fails within this, from the command's start to its exit.
+SCHEDULER_S = 5.0
+
+
+@pytest.fixture
+def silent_address():
+    """The address of a port that takes no connection: a listener whose backlog is full, so
+    that a connect waits unanswered, as on an unroutable or firewalled host."""
+    import socket
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(0)
+    port = server.getsockname()[1]
+    queued = []
+    for _ in range(4):
+        c = socket.socket()
+        c.setblocking(False)
+        try:
+            c.connect(("127.0.0.1", port))
+        except BlockingIOError:
+            pass
+        queued.append(c)
+    time.sleep(0.2)
+    yield f"tcp://127.0.0.1:{port}"
+    for c in [*queued, server]:
+        c.close()
+
+
+@pytest.mark.parametrize("which", ["refused", "silent"])
+def test_scheduler_that_does_not_answer_fails_within_5_s(tmp_path, which, request):
+    """A plain TCP connect to the address comes before dask.distributed's import (seconds under
+    load): a refused address fails at once (within a second of the start-up; it waited for dask's
+    3 s before, 5.2 s in all on a loaded machine), one that does not answer when the wait is up;
+    exit 2, the address named, no store."""
+    address = "tcp://127.0.0.1:9" if which == "refused" else request.getfixturevalue("silent_address")
+    store = tmp_path / "maps" / "m.zarr"
+    started = time.monotonic()
+    geardyn("--version")
+    startup = time.monotonic() - started
+    started = time.monotonic()
+    r = geardyn("map", "--axis", "omega=0.9:1.0:4", "--store", str(store), "--scheduler", address)
+    took = time.monotonic() - started
+    assert r.returncode == 2 and f"--scheduler {address}: cannot connect" in r.stderr, r.stderr
+    assert took < (startup + 1.0 if which == "refused" else SCHEDULER_S), (
+        f"{took:.2f} s ({startup:.2f} s start-up)"
     )
-    assert r.returncode == 2 and address in r.stderr and "after 3 s" in r.stderr, r.stderr
+    assert not store.parent.exists()
 
 
 def test_sweep_estimate_is_the_size_of_its_dataset(tmp_path):

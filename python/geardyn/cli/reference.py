@@ -136,19 +136,23 @@ command has succeeded: an interrupted or failed run leaves none of them (the con
 is there), a refused one no `--out` at all. Rerunning into the same `--out` (`--store` for
 `map`) replaces the finished results there, in every subcommand. What an interrupted run kept
 to continue from (the sweep checkpoints of `bifurcation`, `frequency-response` and `compare`,
-a `map` store) is never lost silently: `--resume` continues it (same inputs only),
-`--overwrite` discards it, and a run without either refuses; a damaged checkpoint or store is
-named with that remedy. `calibrate` continues from its evaluation log. The outputs below were
+a `map` store, `calibrate`'s evaluation log) is never lost silently: `--resume` continues it
+(same inputs only; `calibrate --resume` also extends a finished search to a larger `--budget`),
+`--overwrite` discards it, and a run without either refuses; a damaged checkpoint, store or
+log is named with that remedy. The outputs below were
 made by running the examples (on the machine that generated this page; timings vary).
 
 Ω grids (`--omega` of the sweeps, `--axis`, `--crack-depth`, `--spall-length`) are
 `start:stop:count` (inclusive) or a list `a,b,c`; a range's values are the floats of the exact
 decimals, so `0.9:1.0:11` holds 0.91, 0.92, … as typed. A sweep's `--omega` needs at least two
-values, increasing, each once (`1.0:0.9:11` is refused: the order of a sweep is `--direction`).
+values, increasing, each once (`1.0:0.9:11` is refused: the order of a sweep is `--direction`);
+a map's `--axis` values increase too, each once (one value holds that parameter fixed).
 
 Every request is sized before anything is written (`geardyn.jobs.sizing`, from the layout of its
-results): memory, disk under `--out` (checkpoints, datasets, CSV) and time (mesh periods × a
-measured cost per period, "about": within a factor of a few). Above the memory limit
+results): memory, disk under `--out` (checkpoints, datasets, CSV) and time (mesh periods × the
+RHS evaluations of a period at its Ω, more as Ω falls, × a measured cost per evaluation;
+"about": within a factor of a few). `orbit`, `continue`, `calibrate` and `paper` are sized
+too. Above the memory limit
 (`GEARDYN_MEMORY_LIMIT`, bytes or with K, M, G; default half the available memory) or the free
 space at `--out` (`--store` for `map`) it is refused with the estimate (exit 2, no `--out`
 created). One estimated above 10 s is announced at once on stderr (`estimate: …`) and runs with
@@ -157,8 +161,9 @@ its progress bar (sweeps, map, damage; a status line where the core gives no pro
 size: a sweep of more than 20 000 values (× directions) writes its partial dataset only when it
 ends, and after an interrupt keeps the chains already on disk (`--resume` goes on from them).
 `response --no-csv` writes no time-series tables and `--csv-stride N` every N-th sample
-(`response.nc` always holds every sample). `map --scheduler ADDRESS` gives the scheduler 3 s to
-answer, then fails naming the address (exit 2).
+(`response.nc` always holds every sample). `map --scheduler ADDRESS` fails naming the address
+(exit 2) when the scheduler does not answer within 4 s of the command's start: a plain TCP
+connect comes before dask is imported, so that a refused or unreachable address fails at once.
 
 ## The --json summary
 

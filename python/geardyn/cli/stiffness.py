@@ -151,10 +151,15 @@ def damage(
     conf = _resolve(preset, config, sets)
     repeat = _run(jobs.damaged_gear_teeth, conf, gear)
     opts = {"transient": transient, "revolutions": revolutions, "samples": samples}
-    _sized(out, sizing.damage, len(values), repeat, *opts.values())
+    _sized(out, sizing.damage, omega, len(values), repeat, *opts.values())
     done = [0]
     before = f"building the damaged meshes of {len(values)} cases"
-    with _locked(out), _status(as_json, before) as quiet, _chain_progress(as_json, unit="cases") as bar:
+    after = "writing damage.nc, indicators.csv and the figures"
+    with (
+        _locked(out),
+        _status(as_json, before) as quiet,
+        _chain_progress(as_json, unit="cases", then=after) as bar,
+    ):
 
         def progress(d, total):
             quiet()
