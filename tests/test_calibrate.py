@@ -425,3 +425,22 @@ def test_calibrate_warns_that_another_pair_is_held_to_the_papers_targets(tmp_pat
     assert "warning: config 'ks1991' is not the paper's pair" in r.stderr
     (warning,) = strict_json(tmp_path / "ks" / "best.json")["warnings"]
     assert "targets are the paper's" in warning
+
+
+def test_calibrate_on_a_local_cluster_from_the_command_line(tmp_path):
+    cmd = [sys.executable, "-m", "geardyn", "calibrate", "--budget", "1", "--popsize", "1", "--json"]
+    local = subprocess.run(
+        [*cmd, "--threads", "1", "--out", str(tmp_path / "a")], capture_output=True, text=True
+    )
+    cluster = subprocess.run(
+        [*cmd, "--workers", "2", "--out", str(tmp_path / "b")], capture_output=True, text=True
+    )
+    assert local.returncode == 0 and cluster.returncode == 0, cluster.stderr
+    a, b = json.loads(local.stdout), json.loads(cluster.stdout)
+    assert a["best"]["x"] == b["best"]["x"] and a["best"]["objective"] == b["best"]["objective"]
+    sweep = subprocess.run(
+        [*cmd, "--objective", "sweep", "--workers", "2", "--out", str(tmp_path / "c")],
+        capture_output=True,
+        text=True,
+    )
+    assert sweep.returncode == 2 and "route objective" in sweep.stderr and not (tmp_path / "c").exists()

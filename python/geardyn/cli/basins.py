@@ -12,9 +12,9 @@ from typing import Annotated
 import typer
 
 from geardyn.analysis.basins import BASIN_DEFAULTS
-from geardyn.cli.app import _fail, _interrupted, _report, _resolve, _run, command
+from geardyn.cli.app import _INVOCATION, _fail, _interrupted, _report, _resolve, _run, command
 from geardyn.cli.map import parse_axis
-from geardyn.cli.options import Config, Json, Overwrite, Preset, Rtol, Sets, StiffnessOpt
+from geardyn.cli.options import Config, Json, Overwrite, Preset, Rtol, Scheduler, Sets, StiffnessOpt, Workers
 from geardyn.cli.running import _chain_progress, _locked, _sized, _unwritten
 from geardyn.jobs import sizing
 
@@ -58,12 +58,8 @@ def basins_(
     config: Config = None,
     sets: Sets = None,
     stiffness: StiffnessOpt = None,
-    scheduler: Annotated[
-        str | None, typer.Option("--scheduler", help="address of a running dask scheduler, tcp://host:8786")
-    ] = None,
-    workers: Annotated[
-        int | None, typer.Option("--workers", help="start a local Dask cluster of N worker processes")
-    ] = None,
+    scheduler: Scheduler = None,
+    workers: Workers = None,
     threads: Annotated[
         int | None,
         typer.Option(
@@ -118,6 +114,7 @@ def basins_(
                 attractor_record=attractor_record,
                 lyapunov_periods=lyapunov,
                 rtol=rtol,
+                started=_INVOCATION.started,
             )
         except KeyboardInterrupt:
             _interrupted(

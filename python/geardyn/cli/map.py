@@ -6,7 +6,6 @@ Importing this module registers the command on `geardyn.cli.app.app`.
 
 from __future__ import annotations
 
-import logging
 import math
 import os
 from pathlib import Path
@@ -15,13 +14,14 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from geardyn.cli.app import _fail, _interrupted, _report, _resolve, _run, command
-from geardyn.cli.options import Config, Json, Preset, Rtol, Sets, _increasing
+from geardyn.cli.app import _INVOCATION, _fail, _interrupted, _report, _resolve, _run, command
+from geardyn.cli.options import Config, Json, Preset, Rtol, Scheduler, Sets, Workers, _increasing
 from geardyn.cli.running import _chain_progress, _sized, _unwritten
 from geardyn.engine.options import CLASSIFICATION, NOT_SETTLED_HINT
 from geardyn.io import outdir
 from geardyn.io.datasets import config_attrs
 from geardyn.jobs import sizing
+from geardyn.jobs.cluster import check_cluster, cluster_client, probe_scheduler, scheduler_wait
 
 
 def parse_axis(text: str) -> tuple[str, np.ndarray]:
@@ -35,48 +35,6 @@ def parse_axis(text: str) -> tuple[str, np.ndarray]:
         return name.strip(), parse_range(values.strip())
     except ValueError as exc:
         raise ValueError(f"--axis {name.strip()}: {exc}") from None
-
-
-#: Seconds a --scheduler has to answer, counted from the command's start (after Python's own
-#: start-up, ~0.6 s): a plain TCP connect to its address first, before dask.distributed is
-#: imported (seconds under load), so that a refused address fails at once and one that does not
-#: answer within this; then the import and dask's handshake in what is left (at least
-#: SCHEDULER_LEAST_S).
-SCHEDULER_WAIT_S, SCHEDULER_LEAST_S = 4.0, 0.5
-
-
-def _scheduler_wait() -> float:
-    """Seconds left for the --scheduler to answer (SCHEDULER_WAIT_S from the command's start)."""
-    import time
-
-    from geardyn.cli.app import _INVOCATION
-
-    return max(SCHEDULER_LEAST_S, SCHEDULER_WAIT_S - (time.perf_counter() - _INVOCATION.started))
-
-
-def probe_scheduler(address: str, timeout: float) -> None:
-    """Refuse a --scheduler whose address takes no TCP connection within `timeout` seconds (a
-    refused or unreachable one at once), before dask.distributed is imported. Addresses of other
-    protocols than tcp/tls are left to dask."""
-    import socket
-    from urllib.parse import urlsplit
-
-    parts = urlsplit(address if "://" in address else f"tcp://{address}")
-    if parts.scheme not in ("tcp", "tls"):
-        return
-    try:
-        host, port = parts.hostname, parts.port or 8786
-    except ValueError:  # a port that is not a number
-        raise ValueError(f"--scheduler {address}: not an address tcp://host:port") from None
-    if not host:
-        raise ValueError(f"--scheduler {address}: not an address tcp://host:port")
-    try:
-        with socket.create_connection((host, port), timeout=timeout):
-            pass
-    except TimeoutError:
-        raise ValueError(f"--scheduler {address}: cannot connect (no answer after {timeout:.2g} s)") from None
-    except OSError as exc:
-        raise ValueError(f"--scheduler {address}: cannot connect ({exc.strerror or exc})") from None
 
 
 def run_map(
@@ -115,12 +73,9 @@ def run_map(
     from geardyn.figures.maps import plot_parameter_map
     from geardyn.model.system import GearBearingSystem
 
-    if scheduler is not None and workers is not None:
-        raise ValueError("give --scheduler ADDRESS or --workers N, not both")
-    if workers is not None and workers < 1:
-        raise ValueError(f"--workers must be ≥ 1, got {workers}")
+    check_cluster(scheduler, workers)
     if scheduler is not None:
-        probe_scheduler(scheduler, _scheduler_wait())  # before the imports of dask
+        probe_scheduler(scheduler, scheduler_wait(_INVOCATION.started))  # before the imports of dask
     try:
         import dask.array  # noqa: F401  (the store's template)
         import zarr  # noqa: F401
@@ -138,29 +93,7 @@ def run_map(
         check_omega(omega, name="--omega")
     store = Path(store)
     out = Path(out) if out is not None else store.parent
-    cluster = client = None
-    try:
-        if scheduler is not None or workers is not None:
-            try:
-                from distributed import Client, LocalCluster
-            except ImportError:
-                raise ValueError(
-                    "--scheduler/--workers need dask.distributed: pip install -e .[distributed]"
-                ) from None
-            if workers is not None:
-                cluster = LocalCluster(
-                    n_workers=workers,
-                    threads_per_worker=1,
-                    processes=True,
-                    dashboard_address=":0",
-                    silence_logs=logging.ERROR,
-                )
-                client = Client(cluster)
-            else:
-                try:
-                    client = Client(scheduler, timeout=f"{_scheduler_wait():.2f}s")
-                except OSError as exc:
-                    raise ValueError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+    with cluster_client(scheduler, workers, _INVOCATION.started) as client:
         ds = parameter_map(
             system,
             axes,
@@ -179,11 +112,6 @@ def run_map(
             attrs=config_attrs(config),
             progress=progress,
         )
-    finally:
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
     files = [os.path.relpath(store, out)]
     dims = list(axes)
     x = "omega" if "omega" in dims else dims[0]
@@ -263,12 +191,8 @@ def map_(
         ),
     ] = None,
     chunk_points: Annotated[int | None, typer.Option("--chunk-points", help="points per chunk")] = None,
-    scheduler: Annotated[
-        str | None, typer.Option("--scheduler", help="address of a running dask scheduler, tcp://host:8786")
-    ] = None,
-    workers: Annotated[
-        int | None, typer.Option("--workers", help="start a local Dask cluster of N worker processes")
-    ] = None,
+    scheduler: Scheduler = None,
+    workers: Workers = None,
     threads: Annotated[
         int | None,
         typer.Option(help="local: chunks at once (default all cores); Dask: core threads per chunk (1)"),

@@ -15,6 +15,12 @@ Config = Annotated[Path | None, typer.Option("--config", help="TOML config file"
 Sets = Annotated[list[str] | None, typer.Option("--set", help="override a field: key=value (repeatable)")]
 Out = Annotated[Path, typer.Option("--out", help="output directory for figures and data")]
 Json = Annotated[bool, typer.Option("--json", help="print a machine-readable summary on stdout")]
+Scheduler = Annotated[
+    str | None, typer.Option("--scheduler", help="address of a running dask scheduler, tcp://host:8786")
+]
+Workers = Annotated[
+    int | None, typer.Option("--workers", help="start a local Dask cluster of N worker processes")
+]
 Threads = Annotated[int | None, typer.Option("--threads", min=1, help="worker threads (default: all cores)")]
 Resume = Annotated[
     bool, typer.Option("--resume", help="continue the interrupted sweep in --out (same inputs)")

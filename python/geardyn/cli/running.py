@@ -109,3 +109,17 @@ def _chain_progress(as_json: bool, unit: str = "chains", then: str | None = None
             after[0].stop()
         elif tasks:
             bar.stop()
+
+
+@contextlib.contextmanager
+def _cluster(scheduler: str | None, workers: int | None) -> Iterator:
+    """The Dask client of --scheduler/--workers for the block (None: neither given); a bad
+    request or a scheduler that does not answer ends the command (exit 2)."""
+    from geardyn.jobs.cluster import cluster_client
+
+    with contextlib.ExitStack() as held:
+        try:
+            client = held.enter_context(cluster_client(scheduler, workers, _INVOCATION.started))
+        except ValueError as exc:
+            _fail(str(exc))
+        yield client

@@ -12,8 +12,8 @@ from typing import Annotated
 import typer
 
 from geardyn.cli.app import _fail, _interrupted, _report, _resolve, _run, command
-from geardyn.cli.options import Config, Json, Out, Preset, Sets, Threads, _omega_grid
-from geardyn.cli.running import _locked, _sized, _unwritten
+from geardyn.cli.options import Config, Json, Out, Preset, Scheduler, Sets, Threads, Workers, _omega_grid
+from geardyn.cli.running import _cluster, _locked, _sized, _unwritten
 from geardyn.io import outdir
 
 
@@ -129,6 +129,8 @@ def calibrate(
     threads: Annotated[
         int | None, typer.Option(help="worker threads (default: all cores; route: candidates at once)")
     ] = None,
+    scheduler: Scheduler = None,
+    workers: Workers = None,
     resume: Annotated[
         bool,
         typer.Option(
@@ -156,6 +158,11 @@ def calibrate(
 
     if objective not in ("route", "sweep"):
         _fail(f"--objective {objective!r}: give route or sweep")
+    if objective == "sweep" and (scheduler is not None or workers is not None):
+        _fail(
+            "--scheduler/--workers: the route objective's candidates run on a cluster; the sweep "
+            "objective's run one after the other (each on --threads)"
+        )
     if write_preset and config is not None:
         _fail("--write-preset writes a built-in preset: use --preset, not --config")
     conf = _resolve(preset, config, sets)
@@ -173,18 +180,23 @@ def calibrate(
     _sized(out, cal.search_estimate, base, settings, kw["threads"])
     for caution in () if as_json else cautions:
         typer.echo(f"warning: {caution}", err=True)
-    with _locked(out), Progress(disable=as_json) as bar:
+    with _locked(out), _cluster(scheduler, workers) as client, Progress(disable=as_json) as bar:
         _run(cal.claim_log, log, base, settings, resume=resume, overwrite=overwrite)  # before any work
         task = bar.add_task("calibrate", total=settings.budget)
         try:
-            result = _run(
-                search,
-                base,
-                settings,
-                log=log,
-                progress=lambda i, n, best: bar.update(task, completed=i, description=f"best J = {best:.4f}"),
-                **kw,
-            )
+            with _cluster(scheduler, workers) as client:
+                if client is not None:
+                    kw["client"] = client
+                result = _run(
+                    search,
+                    base,
+                    settings,
+                    log=log,
+                    progress=lambda i, n, best: bar.update(
+                        task, completed=i, description=f"best J = {best:.4f}"
+                    ),
+                    **kw,
+                )
         except KeyboardInterrupt:
             _interrupted(
                 f"the evaluations done are kept in {log} (the same command with --resume continues "

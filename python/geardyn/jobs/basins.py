@@ -29,16 +29,19 @@ def run_basins(
     resume: bool = False,
     overwrite: bool = False,
     progress=None,
+    started: float | None = None,
     **options,
 ) -> dict:
-    """Compute the basin map (`gd.basins`, `options` passed on) and write its files; the summary."""
+    """Compute the basin map (`gd.basins`, `options` passed on) and write its files; the summary.
+    `started`: when the command started (time.perf_counter), from which a --scheduler's wait
+    is counted."""
     from geardyn.analysis.basins import BASIN_DEFAULTS, attractor_table, basins
     from geardyn.figures import plots
     from geardyn.figures.basins import plot_basins
 
     out = Path(out)
     system = system_of(config, stiffness)
-    with cluster_client(scheduler, workers) as client:
+    with cluster_client(scheduler, workers, started) as client:
         ds = basins(
             system,
             omega,
