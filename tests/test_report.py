@@ -184,6 +184,25 @@ def test_disengagement_table_matches_csv(report):
             assert float(html_row[2]) == pytest.approx(float(row[2]), rel=1e-5)
 
 
+def test_every_attractor_at_the_papers_states_with_the_closest_marked(report):
+    """Both stiffness bases: per state found in the diagram, every attractor of its basin map with
+    its share, one of them marked closest to the paper's ratio — the nearest, by the table's own
+    numbers — and the P-1 branch's continuation said (a fold or none)."""
+    for part in (report, *sorted(p for p in report.iterdir() if p.is_dir() and (p / "data").is_dir())):
+        with (part / "data" / "attractors_by_state.csv").open() as fh:
+            rows = list(csv.DictReader(fh))
+        assert rows, part
+        for state in {r["state"] for r in rows}:
+            mine = [r for r in rows if r["state"] == state]
+            assert sum(float(r["basin_percent"]) for r in mine) <= 100 + 1e-9
+            marked = [r for r in mine if r["closest"] == "closest"]
+            assert len(marked) == 1
+            gap = [abs(float(r["geardyn_percent"]) - float(r["paper_percent"])) for r in mine]
+            assert abs(float(marked[0]["geardyn_percent"]) - float(marked[0]["paper_percent"])) == min(gap)
+        text = (part / "README.md").read_text()
+        assert "Every coexisting attractor" in text and ("no fold" in text or "a fold" in text)
+
+
 # -- the paper only where it belongs ----------------------------------------------------------
 def test_the_papers_config_is_recognised():
     paper = resolve("chen2026")

@@ -11,6 +11,9 @@ from geardyn.studies.report.document import PAPER, Report, md_table
 from geardyn.studies.report.plan import Resolution
 from geardyn.studies.report.responses import representatives
 
+#: How far below the P-1 state the report follows the P-1 branch, looking for a fold.
+P1_BELOW = 0.1
+
 #: The motion states of the paper's Fig. 11, with the keys of its values in PAPER.
 PAPER_STATES = [
     ("P-1", "d_p1"),
@@ -31,7 +34,7 @@ def disengagement_part(rep: Report, config: dict, bif: dict, res: Resolution) ->
     # the paper's states (Fig. 11) for a report compared with it, else those the diagram shows
     shown = {m: om for m, om, _ in representatives(bif["dtvms"])}  # the Ω of each class's response
     states = PAPER_STATES if rep.paper else [(m, None) for m in shown]
-    rows, ours = [], {}
+    rows, ours, at = [], {}, {}
     system = system_of(config, "dtvms")
     for name, key in states:
         idx = np.flatnonzero(motion == name)
@@ -62,6 +65,7 @@ def disengagement_part(rep: Report, config: dict, bif: dict, res: Resolution) ->
         else:
             value, how = 100 * ratio[i], f"{res.record} periods"
         ours[name] = value
+        at[name] = float(omega[i])
         rows.append([name, value, f"{omega[i]:.4f}", how])
         rep.compare(
             f"disengagement ratio, {name} [%]",
@@ -102,4 +106,89 @@ def disengagement_part(rep: Report, config: dict, bif: dict, res: Resolution) ->
         + "."
     )
     name = rep.named("fig11_disengagement", "disengagement_by_state")
-    return rep.figure(name, fig, caption, "Fig. 11") + "\n\n" + md_table(header, rows)
+    body = rep.figure(name, fig, caption, "Fig. 11") + "\n\n" + md_table(header, rows)
+    if rep.paper and at:
+        body += "\n\n" + attractors_part(rep, system, at, res, states)
+    return body
+
+
+def attractors_part(rep: Report, system, at: dict[str, float], res: Resolution, states) -> str:
+    """Every attractor at the paper's states: a basin map at each state's Ω, each attractor's
+    ratio over the long record, the one closest to the printed ratio; the P-1 branch's
+    bifurcations by continuation (a fold, if there is one)."""
+    from geardyn.studies.attractors import attractors_by_state, closest
+
+    found = attractors_by_state(system, at, resolution=res.basin_resolution, periods=res.aperiodic_periods)
+    printed = {n: PAPER[k] / 100 for n, k in states if n in at}
+    near = closest(found, printed)
+    rows = []
+    for a in found:
+        mark = "closest" if near.get(a.state) is a else ""
+        rows.append(
+            [
+                a.state,
+                f"{a.omega:.4f}",
+                f"A{a.attractor}",
+                a.motion,
+                100 * a.basin_fraction,
+                100 * a.disengagement_ratio,
+                PAPER[dict(states)[a.state]],
+                mark,
+            ]
+        )
+    for name, a in near.items():
+        rep.compare(
+            f"disengagement ratio, {name}, closest coexisting attractor [%]",
+            100 * printed[name],
+            100 * a.disengagement_ratio,
+            "Fig. 11 / Sect. 3.3",
+            f"A{a.attractor} ({a.motion}) at Ω = {a.omega:.4f}, basin {100 * a.basin_fraction:.1f} % "
+            f"of the δ × δ′ plane, {a.periods} periods",
+        )
+    header = ["state", "Ω", "attractor", "class", "basin [%]", "geardyn [%]", "paper [%]", ""]
+    write_csv(
+        rep.out / "data" / "attractors_by_state.csv",
+        [
+            "state",
+            "omega",
+            "attractor",
+            "motion",
+            "basin_percent",
+            "geardyn_percent",
+            "paper_percent",
+            "closest",
+        ],
+        rows,
+    )
+    text = (
+        f"Every coexisting attractor at the states above: a basin map of {res.basin_resolution} × "
+        f"{res.basin_resolution} initial states (δ × δ′ at t = 0 around the static deflection, "
+        f"docs/basins.md) at each state's Ω, each attractor's ratio over {res.aperiodic_periods} "
+        "periods of its own run, the one closest to the paper's value marked."
+    )
+    if "P-1" in at:
+        text += " " + _p1_branch_text(system, at["P-1"], at.get("P-2", at["P-1"] + 0.02) + 0.005)
+    return text + "\n\n" + md_table(header, rows)
+
+
+def _p1_branch_text(system, start: float, end: float) -> str:
+    """What continuation finds on the P-1 branch from the P-1 state down by P1_BELOW and up to
+    `end`: its bifurcations, a fold among them or not."""
+    from geardyn.studies.attractors import p1_branch
+
+    found, ends = [], []
+    for to in (max(start - P1_BELOW, 0.05), end):
+        try:
+            branch = p1_branch(system, (start, to))
+        except (ValueError, RuntimeError, ArithmeticError) as exc:  # no orbit to follow there
+            ends.append(f"towards Ω = {to:.4f}: {exc}")
+            continue
+        found += branch["bifurcations"]
+        ends.append(f"towards Ω = {to:.4f}: {branch['stopped']}")
+    found.sort(key=lambda p: p["omega"])
+    events = ", ".join(f"{p['kind'].replace('_', ' ')} at Ω = {p['omega']:.5f}" for p in found)
+    fold = "a fold" if any(p["kind"] == "fold" for p in found) else "no fold"
+    return (
+        f"The P-1 branch, followed by continuation from Ω = {start:.4f} down and up through its "
+        f"grazings: {fold} ({events or 'no bifurcation'}; {'; '.join(ends)})."
+    )

@@ -31,6 +31,7 @@ class Resolution:
     continuation_step: float = 1e-3
     resonance_transient: int = 300  # the coarse frequency response that finds another pair's window
     resonance_record: int = 100
+    basin_resolution: int = 16  # initial states per axis of each paper state's basin map
 
     @classmethod
     def quick(cls) -> Resolution:
@@ -45,8 +46,16 @@ class Resolution:
             rk4_points=31,
             resonance_transient=100,
             resonance_record=40,
+            basin_resolution=6,
         )
 
+
+#: The paper's motion states (Fig. 11); per state its basin map: about BASIN_PERIODS integrated
+#: per initial state (most are captured within a few rounds; a chaotic one takes ≥ 1024) and
+#: BASIN_ATTRACTORS attractors measured over the aperiodic record (measured on the paper
+#: stiffness: 1–3 per state).
+PAPER_STATE_NAMES = ("P-1", "P-2", "P-4", "P-8", "quasi-periodic", "chaotic")
+BASIN_PERIODS, BASIN_ATTRACTORS = 600, 2
 
 #: The Ω window of the paper's diagrams (Fig. 6), analysed when the report is compared with it.
 PAPER_WINDOW = (0.95, 1.0)
@@ -227,6 +236,10 @@ def report_estimate(config: dict, quick: bool, omega, threads, parts: int = 1, c
     rk4 = np.linspace(lo, hi, res.rk4_points)
     seconds += 2 * sizing.sweep_seconds(rk4, 1, res.transient + res.record, threads)
     seconds += sizing.branch_seconds(lo, hi, 1, res.continuation_step)
+    if compare_paper or is_paper_config(config):  # every attractor at the paper's six states
+        points = len(PAPER_STATE_NAMES) * res.basin_resolution**2
+        seconds += sizing.core_seconds(points * BASIN_PERIODS, threads, grid)
+        seconds += len(PAPER_STATE_NAMES) * BASIN_ATTRACTORS * sizing.core_seconds(aperiodic, 1, grid)
     seconds += STIFFNESS_SECONDS + REPORT_FIGURES * FIGURE_SECONDS
     system = system_of(config, "dtvms")
     sweep = sizing.sweep_dataset_bytes(system, res.points, 2, res.record)
