@@ -347,9 +347,9 @@ def test_paper_fold_and_grazing_do_not_depend_on_the_step(paper):
     secant's trial points fell on either sheet, 2e-6 off at step 2e-3) and the grazing of the
     doubled branch come out the same to their tolerance for two arclength steps; the grazing lies
     between the P-2 orbits just either side of it."""
-    from geardyn.jobs.commands import _guess
+    from geardyn.jobs.commands import settled_guess
 
-    guess = _guess(paper, 0.952, 1)
+    guess = settled_guess(paper, 0.952, 1)
     found = []
     for step in (1e-3, 2e-3):
         branches = fq.continue_orbit(paper, (0.952, 0.99), 1, guess, step=step, switch_period_doubling=True)

@@ -168,7 +168,7 @@ def test_a_doubled_branch_through_its_grazings_ends_where_it_merges_back():
         system,
         (0.952, 0.97),
         1,
-        jobs._guess(system, 0.952, 1),
+        jobs.settled_guess(system, 0.952, 1),
         step=1e-3,
         switch_period_doubling=True,
         through_grazing=True,

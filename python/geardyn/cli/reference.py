@@ -78,6 +78,11 @@ EXAMPLES = (
         "--axis omega=0.94:1.0:13 --axis mu=0:0.15:4 --workers 2 --store out/map.zarr",
         "a parameter map over Ω × μ",
     ),
+    Example(
+        "basins",
+        "--preset ks1991 --omega 0.7 --resolution 60 --out out/basins",
+        "the basins of the two coexisting P-1 orbits of the jump band",
+    ),
 )
 
 

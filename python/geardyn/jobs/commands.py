@@ -23,7 +23,7 @@ from geardyn.jobs.damage import (
     damage_table,
     damaged_gear_teeth,
 )
-from geardyn.jobs.orbits import _guess, continuation, orbit
+from geardyn.jobs.orbits import continuation, orbit, settled_guess
 from geardyn.jobs.response import (
     RESPONSE_SIGNAL,
     SPECTRUM_VARIABLES,
@@ -68,7 +68,7 @@ __all__ = [
     "SPECTRUM_VARIABLES",
     "STROBE_WINDOW",
     "SWEEP_NOTES",
-    "_guess",
+    "settled_guess",
     "bifurcation",
     "chain_line",
     "check_response_counts",

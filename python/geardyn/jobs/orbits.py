@@ -11,7 +11,7 @@ from geardyn.io.datasets import config_attrs, config_summary, to_json, write_net
 from geardyn.io.outdir import result_files, write_text
 from geardyn.jobs.common import system_of
 
-#: The sweep a shooting guess comes from (`_guess`): its values up to Ω, mesh periods discarded per
+#: The sweep a shooting guess comes from (`settled_guess`): its values up to Ω, mesh periods discarded per
 #: value, and recorded per period n of the orbit.
 GUESS_VALUES, GUESS_TRANSIENT, GUESS_RECORD = 11, 500, 16
 #: The brute-force sweep `geardyn continue` draws its branches over: values, and its periods.
@@ -26,7 +26,7 @@ def guess_grid(omega: float) -> np.ndarray:
     return np.linspace(max(OMEGA_MIN, omega - 0.05), omega, GUESS_VALUES)
 
 
-def _guess(system, omega, period, transient=GUESS_TRANSIENT):
+def settled_guess(system, omega, period, transient=GUESS_TRANSIENT):
     """A shooting guess: the state after a continuation sweep up to Ω from 0.05 below (settles on
     the attractor an up sweep shows there; a start from rest right at Ω can wander chaotically
     for thousands of periods first)."""
@@ -63,7 +63,7 @@ def orbit(config: dict, out: Path, omega: float, period: int = 1, stiffness: str
     system = system_of(config, stiffness)
     check_shootable(system)  # before the guess's transient
     check_period(period)
-    orb = periodic_orbit(system, omega, period, _guess(system, omega, period))
+    orb = periodic_orbit(system, omega, period, settled_guess(system, omega, period))
     warnings = []
     minimal = minimal_period(system, orb)
     if minimal < period:
@@ -114,7 +114,7 @@ def continuation(
         system,
         (omega_start, omega_end),
         period,
-        _guess(system, omega_start, period),
+        settled_guess(system, omega_start, period),
         step=step,
         switch_period_doubling=switch,
         through_grazing=through_grazing,

@@ -96,10 +96,10 @@ def p1_branch(system: GearBearingSystem, window: tuple[float, float], step: floa
     window[0] settles on), with its bifurcations: kind (fold, period doubling, Neimark–Sacker,
     grazing) and Ω of each, whether a fold was found, and why it stopped."""
     from geardyn.analysis.floquet import continue_orbit
-    from geardyn.jobs.orbits import _guess
+    from geardyn.jobs.orbits import settled_guess
 
     start, end = window
-    guess = _guess(system, start, 1)
+    guess = settled_guess(system, start, 1)
     (branch, *_) = continue_orbit(system, (start, end), 1, guess, step=step, through_grazing=True)
     points = [{"kind": p.kind, "omega": float(p.omega), "note": p.note} for p in branch.points]
     return {
