@@ -13,7 +13,7 @@ import typer
 
 from geardyn.analysis.basins import BASIN_DEFAULTS
 from geardyn.cli.app import _INVOCATION, _fail, _interrupted, _report, _resolve, _run, command
-from geardyn.cli.map import parse_axis
+from geardyn.cli.map import parse_axes
 from geardyn.cli.options import Config, Json, Overwrite, Preset, Rtol, Scheduler, Sets, StiffnessOpt, Workers
 from geardyn.cli.running import _chain_progress, _locked, _sized, _unwritten
 from geardyn.jobs import sizing
@@ -80,15 +80,7 @@ def basins_(
     from geardyn.jobs.basins import CHECKPOINT, run_basins
 
     conf = _resolve(preset, config, sets)
-    axes = {}
-    for item in axis or []:
-        try:
-            name, values = parse_axis(item)
-        except ValueError as exc:
-            _fail(str(exc))
-        if name in axes:
-            _fail(f"--axis {name} given twice")
-        axes[name] = values
+    axes = parse_axes(axis or [], "a basin map's figure goes up each axis")
     if axes and len(axes) != 2:
         _fail(f"--axis: give two (the plane's coordinates), got {len(axes)}")
     points = len(next(iter(axes.values()))) * len(list(axes.values())[1]) if axes else resolution**2

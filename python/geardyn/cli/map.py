@@ -37,6 +37,22 @@ def parse_axis(text: str) -> tuple[str, np.ndarray]:
         raise ValueError(f"--axis {name.strip()}: {exc}") from None
 
 
+def parse_axes(items: list[str], why: str) -> dict[str, np.ndarray]:
+    """Every --axis of a command (`parse_axis`), each name once and its values increasing (exit 2
+    otherwise; `why`: what needs them so)."""
+    axes: dict[str, np.ndarray] = {}
+    for item in items:
+        try:
+            name, values = parse_axis(item)
+        except ValueError as exc:
+            _fail(str(exc))
+        if name in axes:
+            _fail(f"--axis {name} given twice")
+        _increasing(f"--axis {item}", values, why)
+        axes[name] = values
+    return axes
+
+
 def run_map(
     config: dict,
     store: Path,
@@ -211,16 +227,7 @@ def map_(
     """Parameter map (e.g. Ω × μ): motion class, disengagement, impacts per point, into a Zarr
     store; resumable; local threads or a Dask cluster. Figure: classes and disengagement."""
     conf = _resolve(preset, config, sets)
-    axes: dict[str, np.ndarray] = {}
-    for item in axis:
-        try:
-            name, values = parse_axis(item)
-        except ValueError as exc:
-            _fail(str(exc))
-        if name in axes:
-            _fail(f"--axis {name} given twice")
-        _increasing(f"--axis {item}", values, "a map's chains and its figure go up each axis")
-        axes[name] = values
+    axes = parse_axes(axis, "a map's chains and its figure go up each axis")
     periods = transient + record + lyapunov
     _sized(
         store.parent,
