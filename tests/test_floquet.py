@@ -385,3 +385,14 @@ def test_a_branch_out_of_points_says_where_it_stopped():
     (branch,) = continue_orbit(system, (0.5, 0.6), 1, max_points=3, step=1e-3)
     at = float(re.search(r"at Ω = ([0-9.]+)", branch.stopped).group(1))
     assert "max_points" in branch.stopped and at == pytest.approx(branch.omega[-1], abs=1e-6) and at > 0.5
+
+
+def test_a_branch_starts_at_the_lowest_omega_the_core_takes():
+    """The corrector's Ω derivative steps one-sided at an end of the core's range (a central step
+    left it: "omega … got 0.0009999")."""
+    from geardyn.analysis.floquet import continue_orbit
+    from geardyn.engine.options import OMEGA_MIN
+
+    system = gd.GearBearingSystem.from_preset("ks1991")
+    (branch,) = continue_orbit(system, (OMEGA_MIN, OMEGA_MIN * 1.2), 1, max_points=4, step=1e-4)
+    assert branch.omega[0] == OMEGA_MIN and len(branch.omega) >= 2

@@ -15,11 +15,17 @@ def _residual(system, period, z, solver):
 
 
 def _jac_omega(system, period, z, solver, h=1e-7):
-    """∂G/∂Ω at z by central differences."""
+    """∂G/∂Ω at z by central differences; one-sided (second order) within h of an end of the
+    core's Ω range, where a central step would leave it."""
+    from geardyn.engine.options import OMEGA_MAX, OMEGA_MIN
+
     dz = np.append(np.zeros(z.size - 1), h)
-    return (_residual(system, period, z + dz, solver)[0] - _residual(system, period, z - dz, solver)[0]) / (
-        2 * h
-    )
+    g = lambda k: _residual(system, period, z + k * dz, solver)[0]  # noqa: E731
+    if z[-1] - h < OMEGA_MIN:
+        return (-3 * _residual(system, period, z, solver)[0] + 4 * g(1) - g(2)) / (2 * h)
+    if z[-1] + h > OMEGA_MAX:
+        return (3 * _residual(system, period, z, solver)[0] - 4 * g(-1) + g(-2)) / (2 * h)
+    return (g(1) - g(-1)) / (2 * h)
 
 
 def _correct(system, period, zp, t, solver, max_iter: int = 12):
