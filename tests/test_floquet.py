@@ -396,3 +396,14 @@ def test_a_branch_starts_at_the_lowest_omega_the_core_takes():
     system = gd.GearBearingSystem.from_preset("ks1991")
     (branch,) = continue_orbit(system, (OMEGA_MIN, OMEGA_MIN * 1.2), 1, max_points=4, step=1e-4)
     assert branch.omega[0] == OMEGA_MIN and len(branch.omega) >= 2
+
+
+def test_a_singular_newton_matrix_is_said_in_the_shooting_terms():
+    """At Ω = 2 the preset's guess gives a singular M − I at the first Newton step: the failure
+    says so in shooting's terms, not numpy's bare "Singular matrix"."""
+    from geardyn.analysis.floquet import periodic_orbit
+    from geardyn.jobs.orbits import settled_guess
+
+    paper = gd.GearBearingSystem.from_preset("chen2026")
+    with pytest.raises(RuntimeError, match=r"Newton matrix M − I is singular"):
+        periodic_orbit(paper, 2.0, 1, settled_guess(paper, 2.0, 1))

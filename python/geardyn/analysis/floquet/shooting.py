@@ -147,7 +147,15 @@ def periodic_orbit(
         res = float(np.max(np.abs(g))) / scale
         if res < tol:
             break
-        step = np.linalg.solve(m - np.eye(n), g)
+        try:
+            step = np.linalg.solve(m - np.eye(n), g)
+        except np.linalg.LinAlgError:
+            raise RuntimeError(
+                f"shooting stopped at Ω = {omega} (period {period}): its Newton matrix M − I is "
+                f"singular after {it} iterations (residual {res:.2e}): a multiplier at +1, as at a "
+                "fold, or a state where the flow does not depend on some coordinate; try another "
+                "guess, Ω or period"
+            ) from None
         # damped Newton: halve the step while the residual does not decrease (impact sequences
         # change discontinuously far from the orbit)
         lam = 1.0
