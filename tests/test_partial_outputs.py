@@ -37,11 +37,16 @@ RUNS = {
     "paper": ["paper", "--quick", "--one-basis"],
     "calibrate": ["calibrate", "--budget", "400"],
     "map": ["map", "--axis", "omega=0.95:0.96:3", "--axis", "mu=0:0.1:4", *SWEEP],
+    "basins": ["basins", "--preset", "ks1991", "--omega", "0.7", "--resolution", "100"],
 }
 #: What an interrupted run may keep in --out: the work its --resume (or rerun) continues.
-KEPT = {"calibrate": {"evaluations.jsonl"}}
+KEPT = {"calibrate": {"evaluations.jsonl"}}  # (and every command's checkpoint folders)
 #: The runs that write one result file, when they end: interrupted once this file is there.
-SINGLE = {"disengagement": ".geardyn.lock", "calibrate": "evaluations.jsonl"}
+SINGLE = {
+    "disengagement": ".geardyn.lock",
+    "calibrate": "evaluations.jsonl",
+    "basins": "checkpoint_basins/basins.json",  # its files are written once the map is done
+}
 
 
 def geardyn(*args, timeout=300) -> subprocess.CompletedProcess:
@@ -127,6 +132,7 @@ LONG = {
     "compare": ["compare", "chen2026", "ks1991", "--omega", "0.5:1.5:3000"],
     "calibrate": ["calibrate", "--budget", "400"],
     "paper": ["paper", "--quick", "--one-basis"],
+    "basins": ["basins", "--omega", "0.96", "--resolution", "200"],
 }
 
 
