@@ -29,7 +29,10 @@ CASES = [
 
 RUN = """
 import json, time, geardyn as gd
-from geardyn.engine.options import Run, solver
+try:
+    from geardyn.engine.options import Run, solver
+except ImportError:  # a build before the layers
+    from geardyn.options import Run, solver
 out = []
 for preset, omega, periods in {cases!r}:
     s = gd.GearBearingSystem.from_preset(preset)
