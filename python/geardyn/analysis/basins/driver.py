@@ -8,6 +8,7 @@ import dataclasses
 import os
 import time
 from collections.abc import Callable, Mapping
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -114,22 +115,31 @@ def basins(
         ("retries", retries, 0),
     ):
         _check_int(name, v, lo)
-    plan = seeded(plan, threads or os.cpu_count() or 1)
-    folder = None if checkpoint is None else Path(checkpoint)
-    sink = BasinSink(plan, folder, resume, overwrite)
+    t0 = time.perf_counter()
+    cores = threads or os.cpu_count() or 1
+    plan = seeded(plan, cores)
     runner = _executor(executor, plan, threads, compute=compute_chunk)
+    try:
+        sink = BasinSink(plan, None if checkpoint is None else Path(checkpoint), resume, overwrite)
+    except BaseException:
+        runner.close(wait=False)
+        raise
     done = sink.done()
     todo = [c for c in range(plan.n_chunks) if c not in done]
-    t0 = time.perf_counter()
     if progress is not None:
         progress(len(done), plan.n_chunks)
     computed, errors, _ = drive_chunks(plan, runner, sink, todo, retries, progress, len(done))
     sink.finish()
     labels, found = merged(plan, sink.chunks)
-    measured = [
-        _measure(system, plan, a, attractor_transient, attractor_record, lyapunov_periods, rtol, atol)
-        for a in found
-    ]
+    with ThreadPoolExecutor(max(1, min(cores, len(found)))) as pool:  # the core releases the GIL
+        measured = list(
+            pool.map(
+                lambda a: _measure(
+                    system, plan, a, attractor_transient, attractor_record, lyapunov_periods, rtol, atol
+                ),
+                found,
+            )
+        )
     chunks = [sink.chunks[k] for k in range(plan.n_chunks)]
     keys = ("periods", "steps", "motion_code", "captured")
     data = {k: np.concatenate([c["data"][k] for c in chunks]) for k in keys}
