@@ -6,6 +6,7 @@ Importing this module registers the command on `geardyn.cli.app.app`.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated
 
@@ -83,7 +84,8 @@ def basins_(
     axes = parse_axes(axis or [], "a basin map's figure goes up each axis")
     if axes and len(axes) != 2:
         _fail(f"--axis: give two (the plane's coordinates), got {len(axes)}")
-    points = len(next(iter(axes.values()))) * len(list(axes.values())[1]) if axes else resolution**2
+    points = math.prod(len(v) for v in axes.values()) if axes else resolution**2
+    # sized as a map's points (per point a few numbers; most settle within three rounds)
     _sized(out, sizing.parameter_map, points, 3 * record + attractor_record, threads)
     with _locked(out), _chain_progress(as_json, unit="chunks") as bar:
         try:
