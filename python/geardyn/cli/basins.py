@@ -20,7 +20,7 @@ from geardyn.cli.running import _chain_progress, _locked, _sized, _unwritten
 from geardyn.jobs import sizing
 
 
-def _periods(value: float) -> str:
+def _percent(value: float) -> str:
     return f"{100 * value:.1f} %"
 
 
@@ -120,7 +120,7 @@ def basins_(
         f"({s['chunks_computed']} chunks computed, {s['chunks_reused']} reused, {s['executor']})",
         *(
             f"  A{a['attractor']}: {a['motion']}{'' if a['settled'] else ' (not settled)'}, basin "
-            f"{_periods(a['basin_fraction'])}, disengagement {_periods(a['disengagement_ratio'])}, "
+            f"{_percent(a['basin_fraction'])}, disengagement {_percent(a['disengagement_ratio'])}, "
             f"DTE RMS {a['dte_rms_m'] * 1e6:.4g} µm"
             for a in s["attractors"]
         ),

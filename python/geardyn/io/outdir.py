@@ -70,6 +70,18 @@ def in_use_error(place: Path, kind: str, *, same: bool, resume: bool) -> ValueEr
     )
 
 
+def reuse_kept(place: Path, kind: str, *, same: bool, complete: bool, resume: bool, overwrite: bool) -> bool:
+    """The rule for the work a run keeps in `place` (a sweep's checkpoint, a map's store, a basin
+    map's checkpoint): True, continue it (`resume`, and it is these inputs', `same`); False,
+    clear it (`overwrite`, or a `complete` result, which a new run replaces as every result is);
+    else refused (`in_use_error`): neither silent reuse nor silent loss."""
+    if same and resume:
+        return True
+    if overwrite or (complete and not resume):
+        return False
+    raise in_use_error(place, kind, same=same, resume=resume)
+
+
 # -- atomic files ---------------------------------------------------------------------------
 @contextlib.contextmanager
 def atomic(path: str | Path, checkpoint: bool = False) -> Iterator[Path]:

@@ -10,20 +10,25 @@ import numpy as np
 from geardyn.analysis.basins.attractors import Attractor
 from geardyn.analysis.basins.plan import RELATIVE, BasinPlan
 from geardyn.analysis.basins.points import FAILED, NOT_SETTLED
+from geardyn.analysis.frequency import CURVES, curve_key
 from geardyn.engine.options import motion_name, plain
 from geardyn.io.datasets import provenance, to_json
 from geardyn.model.system import STATE_NAMES, GearBearingSystem
 
-#: The per-attractor measures taken from its own run (the frequency response's curves), units.
+#: The per-attractor measures: the frequency response's curves of its own run (their units
+#: there), the ratios first.
 MEASURES = {
-    "disengagement_ratio": "1",
-    "back_side_ratio": "1",
-    "impacts_per_period": "1/mesh period",
-    "dte_rms": "m",
-    "dte_mean": "m",
-    "dte_ptp": "m",
-    "dynamic_factor": "1",
-    "mesh_force_max": "N",
+    name: CURVES[name]
+    for name in (
+        "disengagement_ratio",
+        "back_side_ratio",
+        "impacts_per_period",
+        "dte_rms",
+        "dte_mean",
+        "dte_ptp",
+        "dynamic_factor",
+        "mesh_force_max",
+    )
 }
 AXIS_ATTRS = {
     "delta": {"units": "1", "long_name": "δ(0)/b_c"},
@@ -175,9 +180,8 @@ def attractor_table(ds) -> list[dict]:
         row = {"attractor": i, "motion": str(ds.attractor_motion.values[i])}
         row["settled"] = bool(ds.attractor_settled.values[i] == 1)
         row["basin_fraction"] = float(ds.attractor_basin_fraction.values[i])
-        for name, unit in MEASURES.items():
-            key = name if unit in ("1", "1/mesh period") else f"{name}_{unit}"
-            row[key] = float(ds[f"attractor_{name}"].values[i])
+        for name in MEASURES:
+            row[curve_key(name)] = float(ds[f"attractor_{name}"].values[i])
         row["largest_lyapunov_per_period"] = float(ds.attractor_lyapunov.values[i])
         row["representative_state"] = [float(x) for x in ds.attractor_representative_state.values[i]]
         out.append(row)

@@ -8,7 +8,7 @@ import pickle
 import shutil
 from pathlib import Path
 
-from geardyn.io.outdir import atomic, in_use_error, write_text
+from geardyn.io.outdir import atomic, reuse_kept, write_text
 
 MANIFEST = "basins.json"
 
@@ -28,13 +28,13 @@ class BasinSink:
             raise ValueError("resume=True continues a checkpoint and overwrite=True discards it: give one")
         held = _manifest(folder)
         if held is not None:
-            same = held.get("fingerprint") == plan.fingerprint
-            if same and resume:
+            same, complete = held.get("fingerprint") == plan.fingerprint, held.get("complete") is True
+            if reuse_kept(
+                folder, "basin map", same=same, complete=complete, resume=resume, overwrite=overwrite
+            ):
                 self.chunks = _load(folder, plan)
-            elif overwrite or (held.get("complete") is True and not resume):
-                shutil.rmtree(folder)
             else:
-                raise in_use_error(folder, "basin map", same=same, resume=resume)
+                shutil.rmtree(folder)
         elif resume and folder.exists() and any(folder.iterdir()):
             raise ValueError(f"{folder} holds no basin map to resume (no {MANIFEST})")
         self._manifest(complete=False)

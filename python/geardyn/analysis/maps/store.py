@@ -15,7 +15,7 @@ import numpy as np
 from geardyn.analysis.maps.plan import MapPlan
 from geardyn.analysis.maps.variables import AXIS_LABELS, AXIS_UNITS, CHECKSUM, MARKER, STORE_FORMAT, VARIABLES
 from geardyn.engine.options import plain
-from geardyn.io.outdir import in_use_error
+from geardyn.io.outdir import reuse_kept
 from geardyn.model.system import GearBearingSystem
 
 
@@ -161,12 +161,8 @@ class _ZarrSink:
                     raise
                 same, marker = False, None
             complete = marker is not None and bool(np.isfinite(marker).all())
-            # a finished map is replaced by a new run, as every result is; an interrupted one is
-            # continued (resume, these inputs only) or replaced (overwrite), never silently
-            if overwrite or (complete and not resume):
+            if not reuse_kept(path, "map", same=same, complete=complete, resume=resume, overwrite=overwrite):
                 shutil.rmtree(path)
-            elif not (same and resume):
-                raise in_use_error(path, "map", same=same, resume=resume)
         if not path.exists():
             with warnings.catch_warnings():  # consolidated metadata is a zarr-python extension to v3
                 warnings.filterwarnings("ignore", message="Consolidated metadata", category=UserWarning)

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from geardyn.analysis.sweep.chains import CHAIN_KEYS, DIRECTIONS, SEGMENT_KEYS, TEXT_KEYS
-from geardyn.io.outdir import atomic, in_use_error, write_text
+from geardyn.io.outdir import atomic, reuse_kept, write_text
 
 _STORED = "stored"  # a chain dict's flag: its file in the checkpoint is this run's, verified
 
@@ -52,12 +52,12 @@ def _open_checkpoint(checkpoint, key: str, directions: list[str], resume: bool, 
         _refuse_damaged(folder, overwrite)
     if held is not None:
         same, complete = held.get("fingerprint") == key, held.get("complete") is True
-        if same and resume:
+        if reuse_kept(
+            folder, "sweep checkpoint", same=same, complete=complete, resume=resume, overwrite=overwrite
+        ):
             done = _load_chains(folder, key, directions)
-        elif overwrite or (complete and not resume):
-            _clear_checkpoint(folder)
         else:
-            raise in_use_error(folder, "sweep checkpoint", same=same, resume=resume)
+            _clear_checkpoint(folder)
     _write_manifest(folder, key, complete=False)
     return done
 
