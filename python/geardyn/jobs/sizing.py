@@ -108,21 +108,29 @@ def human_time(s: float) -> str:
     return f"~{s:.2g} s"
 
 
-def variable_bytes(var, sizes: dict[str, int]) -> int:
-    """Bytes of one variable of a dataset with its dimensions resized to `sizes` (others kept)."""
-    count = math.prod(sizes.get(d, n) for d, n in var.sizes.items())
-    if var.dtype.kind in "UOS":  # variable-length text: its characters and a heap entry each
-        values = np.asarray(var.values).ravel()
-        chars = np.mean([len(str(v).encode()) for v in values]) if values.size else 0
+def variable_bytes(dims: tuple[str, ...], values, sizes: dict[str, int]) -> int:
+    """Bytes of one variable of dimensions `dims` and `values` with its dimensions resized to
+    `sizes` (others kept)."""
+    values = np.asarray(values)
+    count = math.prod(sizes.get(d, n) for d, n in zip(dims, values.shape, strict=True))
+    if values.dtype.kind in "UOS":  # variable-length text: its characters and a heap entry each
+        chars = np.mean([len(str(v).encode()) for v in values.ravel()]) if values.size else 0
         return int(count * (TEXT_BYTES + chars))
-    return count * var.dtype.itemsize
+    return count * values.dtype.itemsize
 
 
 def dataset_bytes(ds, sizes: dict[str, int], skip: tuple[str, ...] = ()) -> int:
     """Bytes of `ds`'s variables and coordinates at the dimension sizes `sizes` (a skeleton
     of the result scaled to the request), without those in `skip`."""
     every = {**ds.coords, **ds.data_vars}
-    return sum(variable_bytes(v, sizes) for k, v in every.items() if k not in skip)
+    return variables_bytes({k: (v.dims, v.values) for k, v in every.items()}, sizes, skip)
+
+
+def variables_bytes(variables: dict[str, tuple], sizes: dict[str, int], skip: tuple[str, ...] = ()) -> int:
+    """`dataset_bytes` of a dataset's {name: (dims, values)} (a skeleton not built as one)."""
+    return sum(
+        variable_bytes(dims, values, sizes) for k, (dims, values) in variables.items() if k not in skip
+    )
 
 
 def csv_bytes(columns: int, rows: int) -> int:
@@ -184,7 +192,7 @@ def sweep_dataset_bytes(system, n: int, directions: int, record: int, signal: bo
     most: its skeleton (geardyn.analysis.sweep.skeleton) scaled to that size."""
     from geardyn.analysis.sweep import skeleton
 
-    return dataset_bytes(skeleton(system, signal), {"direction": directions, "omega": n, "sample": record})
+    return variables_bytes(skeleton(system, signal), {"direction": directions, "omega": n, "sample": record})
 
 
 def sweep_seconds(grid, directions: int, periods: int, threads) -> float:

@@ -87,6 +87,48 @@ def _dataset(done, *, systems, omegas, pname, pvalues, n, options, directions, l
     from geardyn.io.datasets import provenance
 
     system = systems[0]
+    data, coords, layout = _variables(
+        done,
+        systems=systems,
+        omegas=omegas,
+        pname=pname,
+        pvalues=pvalues,
+        n=n,
+        options=options,
+        directions=directions,
+        lines=lines,
+        start=start,
+    )
+    summaries = {d: layout[d]["summary"] for d in directions}
+    ds = xr.Dataset(data, coords=coords)
+    ds = ds.swap_dims({"value": pname}).drop_vars("value")
+    ds.attrs.update(provenance(system, **{k: v for k, v in options.items()}))
+    ds.attrs.update(
+        {
+            "parameter": pname,
+            "section": options["section"],
+            "stiffness_model": system.stiffness,
+            "stiffness_scale_N_per_m": system.mean_stiffness,
+            "stiffness_scale": system.stiffness_scale_source,
+            "rpm_per_omega": float(system.rpm(1.0)),
+            "half_backlash_m": system.half_backlash,
+            "revolution_period": system.revolution_period,  # of the first value
+            "completed_chains": json.dumps({d: sorted(done[d]) for d in directions}),
+            "chain_layout": _layout_name(options),
+            "chain_start": start["note"],
+            "seams_recomputed": int(sum(summaries[d]["seams_recomputed"] for d in directions)),
+            "chain_json": json.dumps({"layout": _layout_name(options), "start": start, **summaries}),
+            "unsettled_starts_json": json.dumps([u for d in directions for u in layout[d]["unsettled"]]),
+        }
+    )
+    return ds
+
+
+def _variables(done, *, systems, omegas, pname, pvalues, n, options, directions, lines, start):
+    """The sweep's variables and coordinates in xarray's tuple form (dims, values[, attrs]), over
+    the dimension `value` (`_dataset` makes the parameter its coordinate), and the chains' layout
+    (`_layout`): everything of the dataset but its attributes, without xarray (`skeleton`)."""
+    system = systems[0]
     names = STATE_NAMES[system.form]
     width = 2 + len(names)
     bc, wn = system.scale_length, system.natural_frequency
@@ -183,38 +225,18 @@ def _dataset(done, *, systems, omegas, pname, pvalues, n, options, directions, l
         coords[pname] = ("value", np.asarray(pvalues))
     if options["run"]["signal"]:
         data.update(_signal_variables(stack("signal"), dims, bc, system.mean_stiffness * bc))
-    summaries = {d: layout[d]["summary"] for d in directions}
-    ds = xr.Dataset(data, coords=coords)
-    ds = ds.swap_dims({"value": pname}).drop_vars("value")
-    ds.attrs.update(provenance(system, **{k: v for k, v in options.items()}))
-    ds.attrs.update(
-        {
-            "parameter": pname,
-            "section": options["section"],
-            "stiffness_model": system.stiffness,
-            "stiffness_scale_N_per_m": system.mean_stiffness,
-            "stiffness_scale": system.stiffness_scale_source,
-            "rpm_per_omega": float(system.rpm(1.0)),
-            "half_backlash_m": system.half_backlash,
-            "revolution_period": system.revolution_period,  # of the first value
-            "completed_chains": json.dumps({d: sorted(done[d]) for d in directions}),
-            "chain_layout": _layout_name(options),
-            "chain_start": start["note"],
-            "seams_recomputed": int(sum(summaries[d]["seams_recomputed"] for d in directions)),
-            "chain_json": json.dumps({"layout": _layout_name(options), "start": start, **summaries}),
-            "unsettled_starts_json": json.dumps([u for d in directions for u in layout[d]["unsettled"]]),
-        }
-    )
-    return ds
+    return data, coords, layout
 
 
-def skeleton(system: GearBearingSystem, signal: bool = False):
-    """The dataset of a sweep of one value with nothing computed: its variables, dtypes and
-    dimensions, without a core call (geardyn.jobs.sizing scales it to a request)."""
+def skeleton(system: GearBearingSystem, signal: bool = False) -> dict[str, tuple]:
+    """The dataset of a sweep of one value with nothing computed, as {name: (dims, values)} over
+    its variables and coordinates (dimension `omega`): their dtypes and dimensions, without a core
+    call and without xarray, which a sizing would otherwise import before the sweep instead of
+    while it computes (geardyn.jobs.sizing scales it to a request)."""
     sweep = _core.Sweep(run=Run(signal=signal), chain_length=1)
     options = {**plain(sweep), "unbroken": False, "speculative": False}
     grid = np.array([1.0])  # any Ω: the layout is the same
-    return _dataset(
+    data, coords, _ = _variables(
         {"up": {}},
         systems=[system],
         omegas=grid,
@@ -226,6 +248,13 @@ def skeleton(system: GearBearingSystem, signal: bool = False):
         lines=[["up"]],
         start={"note": ""},
     )
+    named = {k: v if isinstance(v, tuple) else ((k,), v) for k, v in {**coords, **data}.items()}
+    dims = {k: (v[0],) if isinstance(v[0], str) else v[0] for k, v in named.items()}
+    renamed = {
+        k: (tuple("omega" if d == "value" else d for d in dims[k]), np.asarray(v[1]))
+        for k, v in named.items()
+    }
+    return {k: v for k, v in renamed.items() if k != "value"}
 
 
 def _layout_name(options: dict) -> str:
