@@ -34,7 +34,8 @@ TIP_RADII = (0.25, 0.30, 0.38)  # ρ* of the generating rack; 0.38: ISO 53 profi
 HEIGHTS = ("chord", "root_circle", "base_circle", "contact_point")
 NODES, WEIGHTS = np.polynomial.legendre.leggauss(64)
 
-RACK = {"fillet_angle": "rack_generated"}  # ρ* = 0.38
+RACK = {"fillet_angle": "rack_generated"}  # ρ* = 0.38 (the default)
+CHORD = {"fillet_angle": "chord"}
 SERIES = ((19, 38), (25, 50), (30, 60), (40, 80), (50, 100), (30, 30), (60, 60))
 
 
@@ -108,7 +109,7 @@ for label, (pair, mu) in PAIRS.items():
         f"| {label}, μ = {mu:g} | ISO 6336-1 | — | {cg / 1e8:.4f} | — | — | {c1 / 1e8:.4f} | — | "
         + (f"{pct(cg, PAPER_A0)} |" if label.startswith("chen2026") else "— |")
     )
-    options = [("chord", {})] + [
+    options = [("chord", CHORD)] + [
         (f"rack, ρ* = {r:.2f}", {"fillet_angle": "rack_generated", "rack_tip_radius": r}) for r in TIP_RADII
     ]
     for name, v in options:
@@ -126,7 +127,7 @@ print("\n| pair | θ_f | " + " | ".join(f"u_f = {h}" for h in HEIGHTS) + " |")
 print("|---|---|" + "---|" * len(HEIGHTS))
 for label, (pair, mu) in PAIRS.items():
     _, cg = iso(pair)
-    for name, v in (("chord", {}), ("rack, ρ* = 0.38", RACK)):
+    for name, v in (("chord", CHORD), ("rack, ρ* = 0.38", RACK)):
         means = [stiffness(pair, mu, **v, fillet_height=h).mean for h in HEIGHTS]
         print(f"| {label} | {name} | " + " | ".join(f"{m / 1e8:.4f} ({pct(m, cg)})" for m in means) + " |")
 
@@ -140,10 +141,10 @@ for h_f in (2.0, 2.5):
     for z1, z2 in SERIES:
         pair = at_bore_ratio(z1, z2, h_f)
         _, cg = iso(pair)
-        chord, rack = (stiffness(pair, 0.0, **v).mean / cg - 1 for v in ({}, RACK))
+        chord, rack = (stiffness(pair, 0.0, **v).mean / cg - 1 for v in (CHORD, RACK))
         deviations["chord"].append(chord)
         deviations["rack"].append(rack)
-        theta = [fillet_angle(pair, "pinion", gd.TVMSVariant(**v)) for v in ({}, RACK)]
+        theta = [fillet_angle(pair, "pinion", gd.TVMSVariant(**v)) for v in (CHORD, RACK)]
         print(
             f"| {z1}/{z2} | {h_f:g} | {theta[0]:.4f}, {theta[1]:.4f} "
             f"| {100 * chord:+.1f} % | {100 * rack:+.1f} % |"
@@ -161,7 +162,7 @@ for h_f in (1.5, 2.25, 3.0, 5.0, 7.0):
     pair = at_bore_ratio(25, 25, h_f, width=0.020)
     _, cg = iso(pair)
     cells = []
-    for v in ({}, RACK):
+    for v in (CHORD, RACK):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", FilletFitRangeWarning)
             parts = pair_compliances(pair, 0.0, np.array([pair.pitch_phase]), variant=gd.TVMSVariant(**v))

@@ -11,6 +11,7 @@ each convention against the tooth drawn (tests/pair_reference.py).
 
 import math
 import subprocess
+import warnings
 import sys
 from pathlib import Path
 
@@ -21,7 +22,7 @@ from scipy.optimize import brentq, minimize_scalar
 import geardyn as gd
 from geardyn.config import apply_overrides, load_config, preset_path
 from geardyn.model.stiffness import TVMSVariant
-from geardyn.model.stiffness.fillet import fillet_angle, fillet_height
+from geardyn.model.stiffness.fillet import FilletFitRangeWarning, fillet_angle, fillet_height
 
 sys.path.insert(0, str(Path(__file__).parent))
 from pair_reference import fillet_height_by_construction  # noqa: E402
@@ -131,10 +132,29 @@ def test_config_fillet_height_reaches_the_system():
         load_config(preset_path("chen2026")), ["stiffness.variant.fillet_height=root_circle"]
     )
     system = gd.GearBearingSystem.from_config(config)
-    assert system.tvms_variant == TVMSVariant(fillet_height="root_circle")
+    chosen = {"fillet_angle": "chord", "fillet_height": "root_circle"}  # (the preset's θ_f)
+    assert system.tvms_variant == TVMSVariant(**chosen)
+    assert system.dtvms.mean == gd.mesh_stiffness(system.pair, system.mu, chosen).mean
+
+
+def test_the_default_fillet_angle_is_the_rack_generated_one():
+    """A pair's default TVMS has Sainsot's θ_f of a rack-cut tooth (ISO 53 profile A, ρ* = 0.38),
+    in the API and in a config that sets no variant; the chen2026 preset keeps the chord angle
+    it was calibrated with, and says so in its variant."""
+    assert TVMSVariant().fillet_angle == "rack_generated"
+    pair = gd.GearPair.from_preset("ks1991")
+    rack = {"fillet_angle": "rack_generated", "rack_tip_radius": 0.38}
+    assert gd.mesh_stiffness(pair, 0.0).mean == gd.mesh_stiffness(pair, 0.0, rack).mean
     assert (
-        system.dtvms.mean == gd.mesh_stiffness(system.pair, system.mu, {"fillet_height": "root_circle"}).mean
+        gd.mesh_stiffness(pair, 0.0).mean
+        > 1.15 * gd.mesh_stiffness(pair, 0.0, {"fillet_angle": "chord"}).mean
     )
+    config = load_config(preset_path("chen2026"))
+    assert config["stiffness"]["variant"] == {"fillet_angle": "chord"}
+    del config["stiffness"]["variant"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FilletFitRangeWarning)  # the pinion's θ_f, 0.159
+        assert gd.GearBearingSystem.from_config(config).tvms_variant == TVMSVariant()
 
 
 def test_the_docs_evidence_is_the_scripts_output(tmp_path):

@@ -60,6 +60,10 @@ SINGLE_OPTIONS = [
 PAPER_SIGNS = {True: {"bending": -1, "shear": 1, "axial": -1}, False: {"bending": 1, "shear": -1, "axial": 0}}
 
 
+#: The fillet angle of the chen2026 preset (the default before the rack-generated one).
+CHORD = {"fillet_angle": "chord"}
+
+
 @pytest.fixture(scope="module")
 def pair():
     return gd.GearPair.from_preset("chen2026")
@@ -79,7 +83,7 @@ def test_default_variant_is_the_model_exactly(pair, mu):
     spelled = TVMSVariant(
         shear="consistent",
         root="straight_flank",
-        fillet_angle="chord",
+        fillet_angle="rack_generated",
         fillet_height="chord",
         hertz="standard",
         friction="consistent",
@@ -91,11 +95,11 @@ def test_default_variant_is_the_model_exactly(pair, mu):
         assert all(np.array_equal(p.coeffs, q.coeffs) for p, q in zip(k.pieces, base.pieces, strict=True))
 
 
-def test_default_variant_reproduces_the_model_before_variants():
-    # k(θ) and the mean written by the code before variants existed (equal bit for bit on the
-    # machine that wrote them; 1e-14 leaves room for another libm)
+def test_the_chord_variant_reproduces_the_model_before_variants():
+    # k(θ) and the mean written by the code before variants existed, whose θ_f was the chord
+    # angle (equal bit for bit on the machine that wrote them; 1e-14 leaves room for another libm)
     for case in json.loads(GOLDEN.read_text())["cases"]:
-        k = stiffness(gd.GearPair.from_preset("chen2026", **case["pair"]), mu=case["mu"])
+        k = stiffness(gd.GearPair.from_preset("chen2026", **case["pair"]), CHORD, mu=case["mu"])
         np.testing.assert_allclose(k(np.array(case["theta"])), case["k"], rtol=1e-14)
         assert k.mean == pytest.approx(case["mean"], rel=1e-14)
 
@@ -263,7 +267,10 @@ def test_printed_friction_signs_change_the_step(pair):
     [
         ({"hertz": "load_dependent"}, "needs the static mesh load"),
         ({"load": 10.0}, "load is given but hertz = 'standard'"),
-        ({"rack_tip_radius": 0.3}, "rack_tip_radius is given but fillet_angle = 'chord'"),
+        (
+            {"fillet_angle": "chord", "rack_tip_radius": 0.3},
+            "rack_tip_radius is given but fillet_angle = 'chord'",
+        ),
         ({"hertz": "per_gear", "hertz_youngs_moduli": (2e11, -1.0)}, "must be positive"),
         ({"hertz": "per_gear", "hertz_poisson_ratios": (0.0, 0.3)}, "must be positive"),
         ({"hertz": "per_gear", "hertz_poisson_ratios": (0.3, 0.5)}, "below 0.5"),
@@ -286,9 +293,9 @@ def test_variant_is_frozen_and_typed(pair):
 def test_config_variant_reaches_the_dynamics_and_the_dataset():
     config = apply_overrides(load_config(preset_path("chen2026")), ["stiffness.variant.shear=as_printed"])
     system = gd.GearBearingSystem.from_config(config)
-    assert system.tvms_variant == TVMSVariant(shear="as_printed")
-    assert system.dtvms.mean == stiffness(system.pair, {"shear": "as_printed"}).mean
-    assert gd.GearBearingSystem.from_preset("chen2026").dtvms.variant == TVMSVariant()
+    assert system.tvms_variant == TVMSVariant(shear="as_printed", **CHORD)  # the preset's θ_f
+    assert system.dtvms.mean == stiffness(system.pair, {"shear": "as_printed", **CHORD}).mean
+    assert gd.GearBearingSystem.from_preset("chen2026").dtvms.variant == TVMSVariant(**CHORD)
     attrs = system.dtvms.to_dataset(periods=1, points_per_period=20).attrs
     assert json.loads(attrs["TVMSVariant_json"])["shear"] == "as_printed"
 
@@ -310,11 +317,11 @@ def test_geardyn_tvms_uses_the_configs_variant(tmp_path):
     r = geardyn("--set", "stiffness.variant.shear=as_printed", "--json")
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
-    assert s["tvms_variant"] == TVMSVariant(shear="as_printed").model_dump()
-    as_printed = stiffness(gd.GearPair.from_preset("chen2026"), {"shear": "as_printed"})
+    assert s["tvms_variant"] == TVMSVariant(shear="as_printed", **CHORD).model_dump()
+    as_printed = stiffness(gd.GearPair.from_preset("chen2026"), {"shear": "as_printed", **CHORD})
     assert s["mean_stiffness_N_per_m"] == as_printed.mean
     assert (
-        "TVMS variant         shear = as_printed\n"
+        "TVMS variant         shear = as_printed, fillet_angle = chord\n"
         in geardyn("--set", "stiffness.variant.shear=as_printed").stdout
     )
     r = geardyn("--set", "stiffness.variant.hertz=load_dependent")

@@ -4,9 +4,9 @@
 
 with the polynomial fits X*(h_f, θ_f) = A/θ_f² + B h_f² + C h_f/θ_f + D/θ_f + E h_f + F and
 our conventions for θ_f, S_f and u_f (public codes disagree; see docs/model.md §3.3). θ_f is
-the chord angle of the tooth by default, or that of a rack-generated fillet; u_f is measured from
-the θ_f chord by default, or from the root circle, the base circle, or to the contact point
-itself (TVMSVariant fields `fillet_angle`, `fillet_height`).
+that of a rack-generated fillet by default (Sainsot's), or the chord angle of the flank; u_f is
+measured from the θ_f chord by default, or from the root circle, the base circle, or to the
+contact point itself (TVMSVariant fields `fillet_angle`, `fillet_height`).
 """
 
 from __future__ import annotations
@@ -102,7 +102,7 @@ def check_fit_range(t: ToothGeometry, which: str, theta_f: float | None = None) 
         "compliance extrapolated"
         for key, (lo, hi), label in (
             ("h_f", H_F_RANGE, "Rf / bore_radius"),
-            ("theta_f", THETA_F_RANGE, "root half angle θ_f [rad]"),
+            ("theta_f", THETA_F_RANGE, "fillet-foundation angle θ_f [rad]"),
         )
         if not lo <= p[key] <= hi
     ]
