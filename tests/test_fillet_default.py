@@ -11,8 +11,8 @@ each convention against the tooth drawn (tests/pair_reference.py).
 
 import math
 import subprocess
-import warnings
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
