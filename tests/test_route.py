@@ -146,3 +146,33 @@ def test_the_calibration_and_the_report_carry_the_brackets(system, tmp_path):
     lines = _calibration_lines(result, 3, tmp_path, False)
     assert f"  imprecise {notes[0]}" in lines
     assert any(line.startswith("  P-1 branch from Ω = 0.950000: fold in (") for line in lines)
+
+
+def test_the_fold_inside_p1_is_scored_when_asked_for(system, branch):
+    """With `fold`, J gains the term of the P-1 branch's first fold: its distance to the paper's
+    interval (0.950, 0.965) in units of the route tolerance; the fold is the one the branch
+    records (here near 0.977, outside the interval); without it, J is the same but for that term."""
+    fold = next(p for p in branch.points if p.kind == "fold")
+    (lo, hi), _ = cal.FOLD_TARGET["p1_fold"]
+    settings = TINY_ROUTE.model_copy(update={"fold": True})
+    with_fold = cal.route_objective(system, settings)
+    without = cal.route_objective(system, TINY_ROUTE)
+    assert with_fold["omega_p1_fold"] == pytest.approx(fold.omega, abs=TOL)
+    assert with_fold["terms"]["p1_fold"] == pytest.approx(
+        max(lo - fold.omega, 0, fold.omega - hi) / 0.003, abs=1e-3
+    )
+    assert "p1_fold" not in without["terms"]
+    assert with_fold["objective"] == pytest.approx(
+        without["objective"] + with_fold["terms"]["p1_fold"], rel=1e-12
+    )
+
+
+def test_wide_bounds_widen_the_te_and_the_damping_only():
+    base = gd.GearBearingSystem.from_preset("chen2026-paper-stiffness")
+    paper, wide = cal.route_unknowns(base), cal.route_unknowns(base, "wide")
+    assert wide["te_amplitude"][:2] == (0.2e-6, 50e-6) and wide["mesh_damping_ratio"][:2] == (0.005, 0.25)
+    assert paper["te_amplitude"][:2] == (0.2e-6, 20e-6) and paper["mesh_damping_ratio"][:2] == (0.01, 0.15)
+    assert {k: v for k, v in wide.items() if k not in cal.WIDE_BOUNDS} == {
+        k: v for k, v in paper.items() if k not in cal.WIDE_BOUNDS
+    }
+    assert 5 * base.half_backlash == pytest.approx(wide["te_amplitude"][1])

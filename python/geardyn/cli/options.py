@@ -8,6 +8,7 @@ from typing import Annotated
 
 import typer
 
+import geardyn.config as cfg
 from geardyn.cli.app import _fail
 
 Preset = Annotated[str | None, typer.Option("--preset", help="built-in preset name (default chen2026)")]
@@ -70,3 +71,21 @@ def _increasing(shown: str, grid, why: str) -> None:
 
     if np.any(np.diff(grid) <= 0):
         _fail(f"{shown}: the values must increase, each once (give them from low to high; {why})")
+
+
+def options_model(model, given: dict):
+    """`model` built from the options `given` (those not None), or exit 2 naming the first option
+    out of range with its value, the reason and what it is (the model field's description)."""
+    from pydantic import ValidationError
+
+    try:
+        return model(**{k: v for k, v in given.items() if v is not None})
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = err["loc"][0]
+        value = err["input"]
+        shown = (
+            f"{value:g}" if isinstance(value, int | float) and not isinstance(value, bool) else repr(value)
+        )
+        what = model.model_fields[field].description
+        _fail(f"--{field.replace('_', '-')} {shown}: {cfg.reason(err)} ({what})")

@@ -12,7 +12,18 @@ from typing import Annotated
 import typer
 
 from geardyn.cli.app import _fail, _interrupted, _report, _resolve, _run, command
-from geardyn.cli.options import Config, Json, Out, Preset, Scheduler, Sets, Threads, Workers, _omega_grid
+from geardyn.cli.options import (
+    Config,
+    Json,
+    Out,
+    Preset,
+    Scheduler,
+    Sets,
+    Threads,
+    Workers,
+    _omega_grid,
+    options_model,
+)
 from geardyn.cli.running import _cluster, _locked, _sized, _unwritten
 from geardyn.io import outdir
 
@@ -119,6 +130,17 @@ def calibrate(
     popsize: Annotated[
         int | None, typer.Option(help="route: population of differential evolution per unknown")
     ] = None,
+    bounds: Annotated[
+        str | None,
+        typer.Option(
+            help="route: ranges of the unknowns, paper (as documented) or wide (TE amplitude to 5b, "
+            "mesh damping 0.005–0.25)"
+        ),
+    ] = None,
+    fold: Annotated[
+        bool,
+        typer.Option("--fold", help="route: score the fold inside the P-1 motion that the paper names, too"),
+    ] = False,
     write_preset: Annotated[
         bool,
         typer.Option(
@@ -168,19 +190,23 @@ def calibrate(
     conf = _resolve(preset, config, sets)
     base = _run(cal.GearBearingSystem.from_config, conf)
     cautions = cal.target_warnings(conf)
-    given = {"seed": seed, "budget": budget, "popsize": popsize}
+    given = {"seed": seed, "budget": budget, "popsize": popsize, "bounds": bounds, "fold": fold or None}
+    if objective == "sweep" and (bounds is not None or fold):
+        _fail("--bounds/--fold: options of the route objective (--objective route)")
     if objective == "route":
-        settings = _run(cal.RouteSettings, **{k: v for k, v in given.items() if v is not None})
+        settings = options_model(cal.RouteSettings, given)
         search, kw = cal.search_route, {"threads": threads or os.cpu_count() or 1}
     else:
         budget = cal.DEFAULT_SETTINGS.budget if budget is None else budget
-        settings = _run(cal.Settings, seed=seed, budget=budget, initial=min(initial, budget))
+        settings = options_model(
+            cal.Settings, {"seed": seed, "budget": budget, "initial": min(initial, budget)}
+        )
         search, kw = cal.calibrate, {"threads": threads}
     log = Path(out) / "evaluations.jsonl"
     _sized(out, cal.search_estimate, base, settings, kw["threads"])
     for caution in () if as_json else cautions:
         typer.echo(f"warning: {caution}", err=True)
-    with _locked(out), _cluster(scheduler, workers) as client, Progress(disable=as_json) as bar:
+    with _locked(out), Progress(disable=as_json) as bar:
         _run(cal.claim_log, log, base, settings, resume=resume, overwrite=overwrite)  # before any work
         task = bar.add_task("calibrate", total=settings.budget)
         try:

@@ -9,7 +9,6 @@ from typing import Annotated
 
 import typer
 
-import geardyn.config as cfg
 from geardyn.cli.app import _fail, _interrupted, _report, _resolve, _run, command
 from geardyn.cli.options import (
     Config,
@@ -24,6 +23,7 @@ from geardyn.cli.options import (
     StiffnessOpt,
     Threads,
     _omega_grid,
+    options_model,
 )
 from geardyn.cli.running import _chain_progress, _locked, _sized, _unwritten
 from geardyn.engine.options import (
@@ -140,18 +140,10 @@ def bifurcation(
 
 def _accuracy(grade, f_pb, f_falpha, application_factor):
     """The ISO 6336-1 inputs of the options (exit 2 on a value out of range)."""
-    from pydantic import ValidationError
-
     from geardyn.model.iso6336 import IsoAccuracy
 
     given = {"grade": grade, "f_pb": f_pb, "f_falpha": f_falpha, "application_factor": application_factor}
-    try:
-        return IsoAccuracy(**{k: v for k, v in given.items() if v is not None})
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        field = err["loc"][0]
-        what = IsoAccuracy.model_fields[field].description
-        _fail(f"--{field.replace('_', '-')} {err['input']:g}: {cfg.reason(err)} ({what})")
+    return options_model(IsoAccuracy, given)
 
 
 def _band_lines(bands: list[dict]) -> list[str]:

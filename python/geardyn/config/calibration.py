@@ -9,7 +9,7 @@ from pydantic import BaseModel, Field
 
 from geardyn.engine.options import METHODS
 from geardyn.fields import STRICT, quantity
-from geardyn.io.paper import ROUTE_TARGETS, TARGETS
+from geardyn.io.paper import FOLD_TARGET, ROUTE_TARGETS, TARGETS
 
 #: An integration method by name (`geardyn.engine.options.METHODS`).
 Integrator = Literal[METHODS]
@@ -20,7 +20,7 @@ def _optional(unit: str, description: str, **constraints):
 
 
 def _route_field(name: str):
-    (lo, hi), what = ROUTE_TARGETS[name]
+    (lo, hi), what = {**ROUTE_TARGETS, **FOLD_TARGET}[name]
     return _optional("1", f"route: {what} (paper: in ({lo}, {hi}))")
 
 
@@ -67,6 +67,11 @@ class CalibrationRecord(BaseModel):
     omega_pd_p2: float | None = _route_field("pd_p2")
     omega_pd_p4: float | None = _route_field("pd_p4")
     omega_p8_end: float | None = _route_field("p8_end")
+    omega_p1_fold: float | None = _route_field("p1_fold")
+    bounds: Literal["paper", "wide"] | None = Field(
+        None, description="route: ranges of the unknowns (wide: TE amplitude to 5b, mesh damping 0.005–0.25)"
+    )
+    fold: bool | None = Field(None, description="route: whether the fold inside P-1 was scored")
     route_notes: list[str] | None = Field(
         None, description="route: the points known to less than tol in Ω, with their brackets and why"
     )

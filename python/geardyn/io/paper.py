@@ -81,3 +81,9 @@ ROUTE_TARGETS = {
     "pd_p4": ((0.972, 0.976), "Ω of P-4 → P-8, the P-4 orbit's period doubling"),
     "p8_end": ((0.972, 0.979), "Ω where the P-8 orbit loses stability (quasi-periodic, then chaos)"),
 }
+#: The fold inside the P-1 motion that the paper names as the cause of its disengagement jump
+#: (16.8 % at Ω = 0.950 to 58.5 % at 0.967: "the saddle junction forks of the system during the
+#: P-1 movement", Sect. 3.2), before P-2 takes over at 0.965: scored only when asked for.
+FOLD_TARGET = {
+    "p1_fold": ((0.950, 0.965), "Ω of the first fold of the P-1 orbit (a saddle-node), before P-2"),
+}

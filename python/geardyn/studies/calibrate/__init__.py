@@ -36,12 +36,13 @@ written into a preset). This package re-exports what the CLI and the tests use.
 """
 
 from geardyn.config.calibration import CalibrationRecord
-from geardyn.io.paper import PAPER_SEQUENCE, ROUTE_TARGETS, TARGETS
+from geardyn.io.paper import FOLD_TARGET, PAPER_SEQUENCE, ROUTE_TARGETS, TARGETS
 from geardyn.model.system import GearBearingSystem
 from geardyn.studies.calibrate.candidates import (
     SHAFT_LENGTH,
     STEEL_DENSITY,
     UNKNOWNS,
+    WIDE_BOUNDS,
     apply,
     from_unit,
     inertia_bounds,
@@ -91,6 +92,7 @@ from geardyn.studies.calibrate.sweep_scoring import (
 
 __all__ = [
     "BEST_FILE",
+    "FOLD_TARGET",
     "PAPER_SEQUENCE",
     "ROUTE_TARGETS",
     "TARGETS",
@@ -112,6 +114,7 @@ __all__ = [
     "STEEL_DENSITY",
     "Settings",
     "UNKNOWNS",
+    "WIDE_BOUNDS",
     "_start_state",
     "agreement",
     "apply",

@@ -77,14 +77,23 @@ def inertia_bounds(base: GearBearingSystem, gear: str) -> tuple[float, float]:
     return 0.5 * mass * tooth.root_radius**2, mass * tooth.tip_radius**2 + shaft
 
 
-def route_unknowns(base: GearBearingSystem) -> dict[str, tuple[float, float, str]]:
-    """The unknowns of the route search: name → (low, high, "log" | "linear")."""
+#: The ranges `bounds = "wide"` widens (docs/calibration.md): the TE amplitude to five times the
+#: chen2026 backlash (b only scales W and e, so this is also a smaller b at the same TE), the
+#: mesh damping from nearly undamped to heavily damped meshes. The inertias stay within what
+#: blanks of the given masses allow (`inertia_bounds`): they cannot be widened physically.
+WIDE_BOUNDS = {"te_amplitude": (0.2e-6, 50e-6), "mesh_damping_ratio": (0.005, 0.25)}
+
+
+def route_unknowns(base: GearBearingSystem, bounds: str = "paper") -> dict[str, tuple[float, float, str]]:
+    """The unknowns of the route search: name → (low, high, "log" | "linear"); `bounds` "wide"
+    widens the TE amplitude and the mesh damping (WIDE_BOUNDS)."""
+    wide = WIDE_BOUNDS if bounds == "wide" else {}
     return {
         "load_torque": (1.0, 80.0, "log"),
-        "te_amplitude": (0.2e-6, 20e-6, "log"),
+        "te_amplitude": (*wide.get("te_amplitude", (0.2e-6, 20e-6)), "log"),
         "te_ratio2": (0.0, 0.5, "linear"),
         "te_phase2": (-math.pi, math.pi, "linear"),
-        "mesh_damping_ratio": (0.01, 0.15, "log"),
+        "mesh_damping_ratio": (*wide.get("mesh_damping_ratio", (0.01, 0.15)), "log"),
         "inertia_pinion": (*inertia_bounds(base, "pinion"), "log"),
         "inertia_gear": (*inertia_bounds(base, "gear"), "log"),
     }

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Literal
 
 import numpy as np
 from pydantic import BaseModel, Field
@@ -12,7 +13,7 @@ from pydantic import BaseModel, Field
 from geardyn.config import STRICT, quantity
 from geardyn.config.calibration import Integrator
 from geardyn.engine.options import DEFAULT_METHOD
-from geardyn.io.paper import ROUTE_TARGETS, TARGETS
+from geardyn.io.paper import FOLD_TARGET, ROUTE_TARGETS, TARGETS
 from geardyn.model.system import GearBearingSystem
 
 #: Ω range of the route: the paper's Fig. 6.
@@ -51,6 +52,16 @@ class RouteSettings(BaseModel):
         150, ge=0, unit="mesh periods", description="discarded before a disengagement run"
     )
     record: int = quantity(64, ge=1, unit="mesh periods", description="recorded by a disengagement run")
+    bounds: Literal["paper", "wide"] = Field(
+        "paper",
+        description="ranges of the unknowns: as documented, or wide (TE amplitude to 5b, mesh "
+        "damping 0.005–0.25)",
+    )
+    fold: bool = Field(False, description="score the fold inside the P-1 motion (p1_fold) too")
+
+    def targets(self) -> dict:
+        """The route points scored: the paper's route, and its fold inside P-1 when asked for."""
+        return {**ROUTE_TARGETS, **(FOLD_TARGET if self.fold else {})}
 
 
 DEFAULT_ROUTE = RouteSettings()
@@ -89,8 +100,9 @@ def _choose(branch):
     return pds[0] if pds else None
 
 
-def route_located(branches, tol: float = DEFAULT_ROUTE.tol) -> dict:
-    """The route.Point of every ROUTE_TARGETS point (None: not found), with its bracket."""
+def route_located(branches, tol: float = DEFAULT_ROUTE.tol, fold: bool = False) -> dict:
+    """The route.Point of every ROUTE_TARGETS point (None: not found), with its bracket; with
+    `fold` also p1_fold, the first fold on the P-1 branch."""
     from geardyn.analysis.route import first_stable, losing_doublings, loss_of_stability
 
     by_period = {b.period: b for b in branches}
@@ -102,6 +114,8 @@ def route_located(branches, tol: float = DEFAULT_ROUTE.tol) -> dict:
         pd = losing_doublings(br)[:1] if br is not None and br.orbits and br.orbits[0].stable else []
         points[name] = pd[0] if pd else None
     points["p8_end"] = loss_of_stability(by_period[8]) if 8 in by_period else None
+    if fold:
+        points["p1_fold"] = next((p for p in p1.points if p.kind == "fold"), None)
     return points
 
 
@@ -121,29 +135,29 @@ def route_notes(located: dict, tol: float) -> list[str]:
 
 
 #: The branch on which each route point is looked for (its period).
-ROUTE_BRANCH = {"p1_start": 1, "pd_p1": 1, "p2_onset": 1, "pd_p2": 2, "pd_p4": 4, "p8_end": 8}
+ROUTE_BRANCH = {"p1_start": 1, "pd_p1": 1, "p2_onset": 1, "pd_p2": 2, "pd_p4": 4, "p8_end": 8, "p1_fold": 1}
 
 
-def stability_margins(branches) -> dict:
+def stability_margins(branches, targets: dict = ROUTE_TARGETS) -> dict:
     """For each route point, 1 − max|μ| at best over its paper interval on its branch (0: the
     branch loses stability there; 1: no orbit of the branch there): what grades a missing
     point, so that candidates closer to losing stability in the right place rank higher."""
     by_period = {b.period: b for b in branches}
     margins = {}
-    for name, period in ROUTE_BRANCH.items():
-        (lo, hi), _ = ROUTE_TARGETS[name]
+    for name, ((lo, hi), _) in targets.items():
+        period = ROUTE_BRANCH[name]
         br = by_period.get(period)
         inside = [o for o in (br.orbits if br else []) if lo <= o.omega <= hi]
         margins[name] = min((abs(1 - float(np.max(np.abs(o.multipliers)))) for o in inside), default=1.0)
     return margins
 
 
-def route_terms(points: dict, margins: dict) -> dict:
+def route_terms(points: dict, margins: dict, targets: dict = ROUTE_TARGETS) -> dict:
     """J's route terms in units of ROUTE_TOL: the distance of each located point to its paper
     interval; a missing point counts as found at the end of the range, plus MISSING, plus
     ROUTE_TOL times its branch's stability margin over the interval (at most 1)."""
     terms = {}
-    for name, (interval, _) in ROUTE_TARGETS.items():
+    for name, (interval, _) in targets.items():
         w = points.get(name)
         missing = _distance(ROUTE_RANGE[1], interval) + MISSING + ROUTE_TOL * min(1.0, margins.get(name, 1.0))
         d = _distance(w, interval) if w is not None else missing
@@ -214,14 +228,15 @@ def route_objective(system: GearBearingSystem, s: RouteSettings = DEFAULT_ROUTE)
     try:
         start = _start_state(system, w0, s)
         branches = cascade(system, (w0, start), w1, _choose, depth=4, step=s.step, tol=s.tol, solver=solver)
-        located, margins = route_located(branches, s.tol), stability_margins(branches)
+        located = route_located(branches, s.tol, s.fold)
+        margins = stability_margins(branches, s.targets())
         d = route_disengagement(system, branches, start, s)
     except FAILURES as exc:  # the start itself failed: every point missing, disengagement unknown
         failure, branches = f"{type(exc).__name__}: {exc}", []
-        located, margins = dict.fromkeys(ROUTE_TARGETS), {}
+        located, margins = dict.fromkeys(s.targets()), {}
         d = {"d_p1": math.nan, "d_p2": math.nan, "d_chaos": math.nan}
     points = {k: (p.omega if p else None) for k, p in located.items()}
-    terms = route_terms(points, margins)
+    terms = route_terms(points, margins, s.targets())
     for k, v in d.items():  # an unknown disengagement counts as wrong by 100 %
         terms[k] = (abs(v - TARGETS[k][1]) if math.isfinite(v) else 1.0) / DISENGAGEMENT_TOL
     return {

@@ -40,7 +40,7 @@ def search_estimate(base: GearBearingSystem, settings: Settings | RouteSettings,
     from geardyn.jobs import sizing
 
     if isinstance(settings, RouteSettings):
-        evaluations = route_evaluations(settings, len(route_unknowns(base)))
+        evaluations = route_evaluations(settings, len(route_unknowns(base, settings.bounds)))
         seconds = evaluations * ROUTE_SECONDS / max(1, threads or 1)
     else:
         evaluations = settings.budget
@@ -144,7 +144,7 @@ def search_route(
     from scipy.optimize import differential_evolution
 
     log = Path(log) if log else None
-    unknowns = route_unknowns(base)
+    unknowns = route_unknowns(base, settings.bounds)
     search, s_dump = search_of(base, settings)
     done = {tuple(r["x"]): r for r in logged_evaluations(log, base, settings)}
     history: list[dict] = []
