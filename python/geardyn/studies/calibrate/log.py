@@ -123,7 +123,16 @@ def log_records(log: Path | None) -> list[dict]:
     return records
 
 
+#: Route settings added after logs were written: at their defaults they are left out of what an
+#: evaluation depends on, so that those logs still belong to the search that wrote them.
+_LATER_SETTINGS = {k: RouteSettings.model_fields[k].default for k in ("bounds", "fold")}
+
+
 def _evaluation_settings(settings: dict) -> dict:
     """What an evaluation depends on: the settings but the budget (which only stops the search,
     whose path is the same up to there: a longer run extends a shorter one's log)."""
-    return {k: v for k, v in settings.items() if k != "budget"}
+    return {
+        k: v
+        for k, v in settings.items()
+        if k != "budget" and not (k in _LATER_SETTINGS and v == _LATER_SETTINGS[k])
+    }
