@@ -33,7 +33,7 @@ CALIBRATED = "calibrated (geardyn calibrate, see [calibration])"
 
 def _toml_value(value, exact: bool = False) -> str:
     """A value as TOML: floats exact (repr) or to 6 digits, and always with a point or exponent."""
-    if isinstance(value, list | str):
+    if isinstance(value, list | str | bool):
         return json.dumps(value, ensure_ascii=False)
     if not isinstance(value, float):
         return str(value)
