@@ -152,6 +152,10 @@ IN_OPTION_WORDS = [
         ["=True"],
     ),
     (["continue", "--from", "0.9", "--to", "0.95", "--step", "0"], ["--step"], []),
+    (["calibrate", "--popsize", "0"], ["--popsize 0", "at least 1"], ["validation error", "pydantic"]),
+    (["calibrate", "--objective", "sweep", "--budget", "0"], ["--budget 0", "at least 1"], ["pydantic"]),
+    (["calibrate", "--bounds", "huge"], ["--bounds 'huge'", "'paper' or 'wide'"], ["pydantic"]),
+    (["calibrate", "--objective", "sweep", "--fold"], ["--bounds/--fold", "route"], []),
 ]
 
 
