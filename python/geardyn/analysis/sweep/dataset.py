@@ -77,28 +77,21 @@ def _assemble(chains: dict[int, dict], n: int, length: int, width: int, n_state:
     return out
 
 
-def _dataset(done, *, systems, omegas, pname, pvalues, n, options, directions, lines, start):
-    """The sweep's dataset from its finished chains `done`; `systems` those of the values (the first
-    gives the scales and the provenance), `directions` those returned, `lines` the chains' order
-    (`_lines`), `start` how the chain started (`_chain_start`)."""
+def _dataset(done, **inputs):
+    """The sweep's dataset from its finished chains `done`; `inputs` those of `_variables`
+    (keywords): `systems` those of the values (the first gives the scales and the provenance),
+    `directions` those returned, `lines` the chains' order (`_lines`), `start` how the chain
+    started (`_chain_start`)."""
     await_preloads()
     import xarray as xr
 
     from geardyn.io.datasets import provenance
 
-    system = systems[0]
-    data, coords, layout = _variables(
-        done,
-        systems=systems,
-        omegas=omegas,
-        pname=pname,
-        pvalues=pvalues,
-        n=n,
-        options=options,
-        directions=directions,
-        lines=lines,
-        start=start,
+    data, coords, layout = _variables(done, **inputs)
+    systems, options, directions, pname, start = (
+        inputs[k] for k in ("systems", "options", "directions", "pname", "start")
     )
+    system = systems[0]
     summaries = {d: layout[d]["summary"] for d in directions}
     ds = xr.Dataset(data, coords=coords)
     ds = ds.swap_dims({"value": pname}).drop_vars("value")
