@@ -266,7 +266,9 @@ def test_the_paper_stiffness_preset_reproduces_its_route_objective(paper_base):
     c = tomllib.loads(preset_path("chen2026-paper-stiffness").read_text())["calibration"]
     assert c["method"] == "route"
     record = cal.CalibrationRecord(**c)
-    settings = cal.RouteSettings(**{k: getattr(record, k) for k in cal.RouteSettings.model_fields})
+    # (a record written before --bounds and --fold has them unset: the search had their defaults)
+    given = {k: getattr(record, k) for k in cal.RouteSettings.model_fields}
+    settings = cal.RouteSettings(**{k: v for k, v in given.items() if v is not None})
     got = cal.route_objective(paper_base, settings)
     for name in cal.ROUTE_TARGETS:
         recorded, now = c.get(f"omega_{name}"), got[f"omega_{name}"]
