@@ -133,7 +133,7 @@ def calibrate(
     bounds: Annotated[
         str | None,
         typer.Option(
-            help="route: ranges of the unknowns, paper (as documented) or wide (TE amplitude to 5b, "
+            help="route: ranges of the unknowns, paper (as documented) or wide (TE amplitude to 50 µm, "
             "mesh damping 0.005–0.25)"
         ),
     ] = None,

@@ -69,7 +69,8 @@ class CalibrationRecord(BaseModel):
     omega_p8_end: float | None = _route_field("p8_end")
     omega_p1_fold: float | None = _route_field("p1_fold")
     bounds: Literal["paper", "wide"] | None = Field(
-        None, description="route: ranges of the unknowns (wide: TE amplitude to 5b, mesh damping 0.005–0.25)"
+        None,
+        description="route: ranges of the unknowns (wide: TE amplitude to 50 µm, mesh damping 0.005–0.25)",
     )
     fold: bool | None = Field(None, description="route: whether the fold inside P-1 was scored")
     route_notes: list[str] | None = Field(

@@ -241,13 +241,13 @@ def skeleton(system: GearBearingSystem, signal: bool = False) -> dict[str, tuple
         lines=[["up"]],
         start={"note": ""},
     )
-    named = {k: v if isinstance(v, tuple) else ((k,), v) for k, v in {**coords, **data}.items()}
-    dims = {k: (v[0],) if isinstance(v[0], str) else v[0] for k, v in named.items()}
-    renamed = {
-        k: (tuple("omega" if d == "value" else d for d in dims[k]), np.asarray(v[1]))
-        for k, v in named.items()
-    }
-    return {k: v for k, v in renamed.items() if k != "value"}
+    out = {}
+    for k, v in {**coords, **data}.items():  # xarray's forms: values, (dim, values), (dims, values, attrs)
+        dims, values = v[:2] if isinstance(v, tuple) else ((k,), v)
+        dims = (dims,) if isinstance(dims, str) else dims
+        out[k] = (tuple("omega" if d == "value" else d for d in dims), np.asarray(values))
+    del out["value"]  # the parameter's coordinate takes its place (`_dataset`)
+    return out
 
 
 def _layout_name(options: dict) -> str:

@@ -77,8 +77,8 @@ def inertia_bounds(base: GearBearingSystem, gear: str) -> tuple[float, float]:
     return 0.5 * mass * tooth.root_radius**2, mass * tooth.tip_radius**2 + shaft
 
 
-#: The ranges `bounds = "wide"` widens (docs/calibration.md): the TE amplitude to five times the
-#: chen2026 backlash (b only scales W and e, so this is also a smaller b at the same TE), the
+#: The ranges `bounds = "wide"` widens (docs/calibration.md): the TE amplitude to 50 µm, five
+#: times the chen2026 backlash (b only scales W and e, so this is also a smaller b at the same TE), the
 #: mesh damping from nearly undamped to heavily damped meshes. The inertias stay within what
 #: blanks of the given masses allow (`inertia_bounds`): they cannot be widened physically.
 WIDE_BOUNDS = {"te_amplitude": (0.2e-6, 50e-6), "mesh_damping_ratio": (0.005, 0.25)}

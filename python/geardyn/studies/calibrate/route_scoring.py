@@ -54,8 +54,8 @@ class RouteSettings(BaseModel):
     record: int = quantity(64, ge=1, unit="mesh periods", description="recorded by a disengagement run")
     bounds: Literal["paper", "wide"] = Field(
         "paper",
-        description="ranges of the unknowns: as documented, or wide (TE amplitude to 5b, mesh "
-        "damping 0.005–0.25)",
+        description="ranges of the unknowns: as documented, or wide (TE amplitude to 50 µm, "
+        "mesh damping 0.005–0.25)",
     )
     fold: bool = Field(False, description="score the fold inside the P-1 motion (p1_fold) too")
 
