@@ -276,3 +276,22 @@ def test_the_dataset_modules_are_imported_once_the_preloads_are_awaited(tmp_path
     env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
     assert r.returncode == 0, r.stderr
+
+
+def test_an_interrupted_run_does_not_wait_for_a_slow_preload(tmp_path):
+    """The wait of an interrupted run is bounded (`await_preloads(timeout)`): a preload still
+    importing (a module whose import takes 3 s) is reported as such after the timeout, not
+    joined; waiting without a timeout then finds it complete."""
+    (tmp_path / "slower_module.py").write_text("import time\ntime.sleep(3.0)\nREADY = True\n")
+    code = (
+        "import sys, time\n"
+        "from geardyn.io.datasets import await_preloads, preload, _PRELOADING\n"
+        "preload(['slower_module'])\n"
+        "t = time.monotonic()\n"
+        "assert await_preloads(0.2) is False and _PRELOADING\n"
+        "assert time.monotonic() - t < 1.0, time.monotonic() - t\n"
+        "assert await_preloads() is True and sys.modules['slower_module'].READY and not _PRELOADING\n"
+    )
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
+    assert r.returncode == 0, r.stderr

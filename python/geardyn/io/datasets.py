@@ -9,6 +9,7 @@ import json
 import math
 import platform
 import threading
+import time
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -85,12 +86,20 @@ def preload(modules: Iterable[str]) -> threading.Thread:
 _PRELOADING: list[threading.Thread] = []
 
 
-def await_preloads() -> None:
+def await_preloads(timeout: float | None = None) -> bool:
     """Wait for every preload to finish before importing what it imports on this thread: two
     threads importing the same package at once can meet each other's half-initialised modules
-    (dask's submodules import one another; the second import then fails)."""
+    (dask's submodules import one another; the second import then fails). With a `timeout` [s]
+    (an interrupted run, which must end within a second), give up after it: False when a
+    preload is still importing."""
+    deadline = None if timeout is None else time.monotonic() + timeout
     while _PRELOADING:
-        _PRELOADING.pop().join()
+        thread = _PRELOADING[-1]
+        thread.join(None if deadline is None else max(0.0, deadline - time.monotonic()))
+        if thread.is_alive():
+            return False
+        _PRELOADING.pop()
+    return True
 
 
 def write_netcdf(ds, path: str | Path, checkpoint: bool = False) -> Path:

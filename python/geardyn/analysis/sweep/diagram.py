@@ -30,11 +30,16 @@ from geardyn.engine.options import (
     solver,
 )
 from geardyn.engine.simulate import initial_state_of
-from geardyn.io.datasets import DATASET_MODULES, preload
+from geardyn.io.datasets import DATASET_MODULES, await_preloads, preload
 from geardyn.io.outdir import fingerprint
 from geardyn.model.system import GearBearingSystem
 
 SECTIONS = ("stroboscopic", "contact_loss")
+
+#: How long an interrupted sweep waits [s] for the dataset modules' preload before it leaves
+#: the partial dataset unwritten (its chains, what --resume reads, are on disk already): Ctrl-C
+#: must end a run within a second, and under load those imports take longer.
+INTERRUPT_WAIT_S = 0.25
 
 
 def _points(system: GearBearingSystem, omega, parameter, stiffness):
@@ -240,8 +245,9 @@ def bifurcation(
             # the chains (what resume reads) are on disk already; the dataset is a convenience,
             # and the interrupt may have broken a half-done import it needs: then it stays as
             # last written, and the interrupt, not that failure, is what the caller sees
+            # (a preload still importing under load: the dataset is left, not waited for)
             with contextlib.suppress(Exception):
-                _save_checkpoint(folder, key, done, partial)
+                _save_checkpoint(folder, key, done, partial if await_preloads(INTERRUPT_WAIT_S) else None)
         raise
     ds = partial()
     ds.attrs["wall_time_s"] = time.perf_counter() - t0
