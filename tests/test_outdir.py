@@ -295,3 +295,21 @@ def test_an_interrupted_run_does_not_wait_for_a_slow_preload(tmp_path):
     env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
     assert r.returncode == 0, r.stderr
+
+
+def test_threads_can_wait_for_the_preloads_at_once(tmp_path):
+    """Several threads waiting at once (sweeps building datasets on threads) all return once the
+    preload is done, none fails (the list of preloads is joined, not popped, by each)."""
+    (tmp_path / "slowest_module.py").write_text("import time\ntime.sleep(0.5)\nREADY = True\n")
+    code = (
+        "import sys, threading\n"
+        "from geardyn.io.datasets import await_preloads, preload, _PRELOADING\n"
+        "preload(['slowest_module'])\n"
+        "got = []\n"
+        "ts = [threading.Thread(target=lambda: got.append(await_preloads())) for _ in range(8)]\n"
+        "[t.start() for t in ts]; [t.join() for t in ts]\n"
+        "assert got == [True] * 8 and sys.modules['slowest_module'].READY and not _PRELOADING, got\n"
+    )
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
+    assert r.returncode == 0, r.stderr

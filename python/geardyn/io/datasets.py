@@ -93,12 +93,11 @@ def await_preloads(timeout: float | None = None) -> bool:
     (an interrupted run, which must end within a second), give up after it: False when a
     preload is still importing."""
     deadline = None if timeout is None else time.monotonic() + timeout
-    while _PRELOADING:
-        thread = _PRELOADING[-1]
+    for thread in list(_PRELOADING):  # joined, not popped: threads may wait at once
         thread.join(None if deadline is None else max(0.0, deadline - time.monotonic()))
         if thread.is_alive():
             return False
-        _PRELOADING.pop()
+    _PRELOADING[:] = [t for t in _PRELOADING if t.is_alive()]
     return True
 
 
