@@ -37,6 +37,7 @@ nav:
   - Configuration reference: config.md
   - Frequency response: frequency.md
   - Basins of attraction: basins.md
+  - Gear trains: trains.md
   - The paper reproduced: paper.md
   - Theory:
       - The model: model.md

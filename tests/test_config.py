@@ -54,7 +54,7 @@ def test_unknown_table_is_refused_with_a_suggestion():
     (p,) = problems_of(lambda c: c.update(stiffnes={"mu": 0.2}))
     assert p == (
         "[stiffnes]: unknown table (did you mean [stiffness]?); "
-        "tables: meta, pair, stiffness, system, calibration"
+        "tables: meta, pair, stiffness, system, train, calibration"
     )
     (p,) = problems_of(lambda c: c.update(mu=0.2))  # a key outside any table: where it belongs
     assert p.startswith("[mu]: unknown table (did you mean [stiffness] mu?)")

@@ -29,6 +29,7 @@ from geardyn.model.stiffness import (
     mesh_stiffness,
 )
 from geardyn.model.system import GearBearingSystem
+from geardyn.model.train import GearTrain
 
 __version__ = "0.1.0"
 assert _core_version == __version__, "python package and compiled core versions differ"
@@ -41,6 +42,7 @@ __all__ = [
     "Gear",
     "GearBearingSystem",
     "GearPair",
+    "GearTrain",
     "GeardynError",
     "IntegrationError",
     "MeshStiffness",

@@ -360,7 +360,18 @@ def validated(tables: Tables, root: str, data: dict, config: dict) -> BaseModel:
         raise ConfigError([describe(tables, e, root, config) for e in exc.errors()]) from None
 
 
+#: The commands a gear train ([train] in place of [pair] and [system]) runs so far.
+TRAIN_COMMANDS = "geardyn modes"
+
+
 def table_of(config: dict, name: str, needed_by: str) -> dict:
+    if name not in config and "train" in config:
+        raise ConfigError(
+            [
+                f"[{name}]: missing table (needed by {needed_by}); this config is a gear train ([train]), "
+                f"which only `{TRAIN_COMMANDS}` runs so far (the dynamics of trains are not built yet)"
+            ]
+        )
     if name not in config:
         raise ConfigError([f"[{name}]: missing table (needed by {needed_by})"])
     if not isinstance(config[name], dict):

@@ -19,7 +19,7 @@ import warnings
 
 import typer
 
-from geardyn.cli import basins, dynamics, replot, stiffness, studies, sweeps
+from geardyn.cli import basins, dynamics, replot, stiffness, studies, sweeps, train
 from geardyn.cli import map as parameter_map
 from geardyn.cli.app import (
     _INTERRUPT_REPORTED,
@@ -32,7 +32,7 @@ from geardyn.cli.app import (
 )
 
 #: The modules whose subcommands register on `app` as they are imported.
-COMMAND_MODULES = (stiffness, dynamics, sweeps, replot, studies, parameter_map, basins)
+COMMAND_MODULES = (stiffness, dynamics, sweeps, replot, studies, parameter_map, basins, train)
 
 #: The subcommands in the order `geardyn --help` lists them (docs/cli.md follows it, with the
 #: examples of cli/reference.py): not the modules' order, tvms and damage share cli/stiffness.py.
@@ -51,6 +51,7 @@ HELP_ORDER = (
     "continue",
     "map",
     "basins",
+    "modes",
 )
 
 # a subcommand missing from HELP_ORDER fails here, at import

@@ -83,6 +83,11 @@ EXAMPLES = (
         "--preset ks1991 --omega 0.7 --resolution 60 --out out/basins",
         "the basins of the two coexisting P-1 orbits of the jump band",
     ),
+    Example(
+        "modes",
+        "--preset two-stage --rpm-max 6000 --out out/modes",
+        "a gear train's static loads, natural frequencies and interference diagram",
+    ),
 )
 
 

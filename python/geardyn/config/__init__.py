@@ -35,7 +35,7 @@ import geardyn.schema as sc
 from geardyn.config.calibration import CalibrationRecord
 from geardyn.fields import STRICT, ConfigError, Key, bounds, quantity, range_text, unit_of
 from geardyn.io.presets import PRESET_DIR, load_config, parse_value, preset_path
-from geardyn.model import geometry, system
+from geardyn.model import geometry, system, train
 from geardyn.model.system import STIFFNESS_FIELDS
 from geardyn.schema import Table, reason, table_data
 
@@ -99,6 +99,16 @@ TABLE_DOCS = {
     "polynomial of the pair table's degree plus a step at the pitch point).",
     "system.mesh_table": 'Mesh stiffness samples over one mesh period for stiffness = "mesh_table", '
     "with the phases where it jumps; fitted by a Chebyshev series between the jumps.",
+    "train": "A gear train of external spur meshes (docs/model.md §7), in place of [pair] and "
+    "[system]: its form, the reference mesh whose frequency is Ω, the input and output shafts and "
+    "the load torque. `geardyn modes` reads it; the other commands need a pair.",
+    "train.shaft": "One shaft, `[[train.shaft]]` each: its bearings (lateral-torsional form) and, "
+    "carrying two gears, its torsional stiffness and damping.",
+    "train.gear": "One gear, `[[train.gear]]` each: its shaft, teeth and blank.",
+    "train.mesh": "One external spur mesh, `[[train.mesh]]` each: the pair's geometry keys of "
+    "[pair], its stiffness settings, backlash, transmission error and damping, and its layout angle.",
+    "train.mesh.variant": "The literature variant of the mesh's potential-energy TVMS (as "
+    "[stiffness.variant]).",
     "calibration": "The record `geardyn calibrate --write-preset` writes: the search settings and "
     "the objective of the values marked calibrated (read by the report, not by computations).",
 }
@@ -129,12 +139,17 @@ class Meta(BaseModel):
         return keys
 
 
+#: A config is either a pair ([pair] + [system]) or a train ([train]).
+TRAIN_OR_PAIR = "[train]: a config is a gear pair ([pair], [system]) or a gear train ([train]), not both"
+
+
 @functools.cache
 def schema() -> dict[str, Table]:
     """Every table of a config file, in file order, derived from the models that read it."""
     return {
         **sc.derive("meta", Meta),
         **system.system_tables(),
+        **train.train_tables(),
         **sc.derive("calibration", CalibrationRecord),
     }
 
@@ -245,10 +260,13 @@ def check(config: dict) -> None:
         "stiffness": lambda: stiffness_settings(config),
         "system": lambda: system_from_config(config),
         "pair": lambda: pair_from_config(config),
+        "train": lambda: train.train_from_config(config, schema()),
     }
     if "system" in config:
         del builders["pair"]
     problems: list[str] = []
+    if "train" in config and ("pair" in config or "system" in config):
+        problems.append(TRAIN_OR_PAIR)
     for name, build in builders.items():
         if name in config:
             try:
