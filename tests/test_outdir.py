@@ -259,11 +259,21 @@ def test_an_interrupted_write_stays_an_interrupt(tmp_path):
         raise ValueError("plain")  # any other failure stays what it is
 
 
+def assert_runs_preloading(tmp_path, code: str, slow: dict[str, float]) -> None:
+    """Run `code` in a fresh process that can import the modules `slow` (name → seconds its
+    import sleeps, then READY = True), written to `tmp_path`; it must exit 0."""
+    for name, seconds in slow.items():
+        (tmp_path / f"{name}.py").write_text(f"import time\ntime.sleep({seconds})\nREADY = True\n")
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
+    assert r.returncode == 0, r.stderr
+
+
 def test_the_dataset_modules_are_imported_once_the_preloads_are_awaited(tmp_path):
     """A preload's imports are finished before this thread imports the same package
     (`io.await_preloads`, called before a dataset is built): a module whose import takes 0.5 s,
     preloaded in a fresh process, is complete when the wait returns, and no thread is left."""
-    (tmp_path / "slow_module.py").write_text("import time\ntime.sleep(0.5)\nREADY = True\n")
+    slow = {"slow_module": 0.5}
     code = (
         "import sys, threading\n"
         "from geardyn.io.datasets import await_preloads, preload, _PRELOADING\n"
@@ -273,16 +283,14 @@ def test_the_dataset_modules_are_imported_once_the_preloads_are_awaited(tmp_path
         "assert sys.modules['slow_module'].READY and not _PRELOADING\n"
         "assert not [t for t in threading.enumerate() if t.name == 'geardyn-preload']\n"
     )
-    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
-    assert r.returncode == 0, r.stderr
+    assert_runs_preloading(tmp_path, code, slow)
 
 
 def test_an_interrupted_run_does_not_wait_for_a_slow_preload(tmp_path):
     """The wait of an interrupted run is bounded (`await_preloads(timeout)`): a preload still
     importing (a module whose import takes 3 s) is reported as such after the timeout, not
     joined; waiting without a timeout then finds it complete."""
-    (tmp_path / "slower_module.py").write_text("import time\ntime.sleep(3.0)\nREADY = True\n")
+    slow = {"slower_module": 3.0}
     code = (
         "import sys, time\n"
         "from geardyn.io.datasets import await_preloads, preload, _PRELOADING\n"
@@ -292,15 +300,13 @@ def test_an_interrupted_run_does_not_wait_for_a_slow_preload(tmp_path):
         "assert time.monotonic() - t < 1.0, time.monotonic() - t\n"
         "assert await_preloads() is True and sys.modules['slower_module'].READY and not _PRELOADING\n"
     )
-    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
-    assert r.returncode == 0, r.stderr
+    assert_runs_preloading(tmp_path, code, slow)
 
 
 def test_threads_can_wait_for_the_preloads_at_once(tmp_path):
     """Several threads waiting at once (sweeps building datasets on threads) all return once the
     preload is done, none fails (the list of preloads is joined, not popped, by each)."""
-    (tmp_path / "slowest_module.py").write_text("import time\ntime.sleep(0.5)\nREADY = True\n")
+    slow = {"slowest_module": 0.5}
     code = (
         "import sys, threading\n"
         "from geardyn.io.datasets import await_preloads, preload, _PRELOADING\n"
@@ -310,6 +316,4 @@ def test_threads_can_wait_for_the_preloads_at_once(tmp_path):
         "[t.start() for t in ts]; [t.join() for t in ts]\n"
         "assert got == [True] * 8 and sys.modules['slowest_module'].READY and not _PRELOADING, got\n"
     )
-    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ.get('PYTHONPATH', '')}"}
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
-    assert r.returncode == 0, r.stderr
+    assert_runs_preloading(tmp_path, code, slow)

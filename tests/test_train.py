@@ -284,6 +284,11 @@ def to_toml(conf: dict) -> str:
         ),
         (lambda c: c["train"]["mesh"].append({**c["train"]["mesh"][0], "name": "m3"}), "in a tree"),
         (lambda c: c.update(pair={"module": 0.002}), "a gear pair ([pair], [system]) or a gear train"),
+        # a mesh that cannot be cut: the pair's own message, in one line (pinion = the driver)
+        (
+            lambda c: c["train"]["gear"][0].update(bore_radius=0.018),
+            "mesh m1: pinion.bore_radius = 18 mm must be <",
+        ),
         (
             lambda c: c["train"]["mesh"][0].update(module=-1.0),
             "[train] mesh[0].module = -1.0: must be above 0 m",

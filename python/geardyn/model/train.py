@@ -26,7 +26,7 @@ from functools import cached_property
 from typing import Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import BaseModel, Field, field_validator, model_validator
+from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
 
 import geardyn.schema as sc
 from geardyn.fields import STRICT, ConfigError, quantity
@@ -237,10 +237,7 @@ class GearTrain(BaseModel):
             a, b = self.gear_named(m.driver).shaft, self.gear_named(m.driven).shaft
             if a == b:
                 raise ValueError(f"mesh {m.name}: driver and driven are on the same shaft {a}")
-            try:
-                self.pair(m.name)
-            except ValueError as exc:
-                raise ValueError(f"mesh {m.name}: {exc}") from None
+        self.pairs  # noqa: B018 (every pair built: one that cannot mesh is refused here)
         if len(self.mesh) != len(self.shaft) - 1 or len(self.reached) != len(self.shaft):
             raise ValueError(
                 f"the meshes must join the {len(self.shaft)} shafts in a tree ({len(self.shaft) - 1} "
@@ -294,24 +291,35 @@ class GearTrain(BaseModel):
 
     def pair(self, mesh: str) -> GearPair:
         """The mesh as a gear pair of today: pinion = driver, gear = driven."""
-        m = self.mesh_named(mesh)
-        gear = {
-            role: {
-                k: getattr(self.gear_named(getattr(m, role)), k)
-                for k in ("z", "profile_shift", "bore_radius")
+        return self.pairs[mesh]
+
+    @cached_property
+    def pairs(self) -> dict[str, GearPair]:
+        """Mesh → its gear pair, built (and validated) once: the statics, the coordinates and
+        the matrices read its radii and angles many times. A pair that cannot mesh is refused
+        naming its mesh."""
+        keys = ("module", "pressure_angle", "face_width", "addendum_coefficient", "dedendum_coefficient")
+        keys += ("youngs_modulus", "poisson_ratio")
+        out = {}
+        for m in self.mesh:
+            teeth = {
+                role: {
+                    k: getattr(self.gear_named(getattr(m, role)), k)
+                    for k in ("z", "profile_shift", "bore_radius")
+                }
+                for role in ("driver", "driven")
             }
-            for role in ("driver", "driven")
-        }
-        keys = (
-            "module",
-            "pressure_angle",
-            "face_width",
-            "addendum_coefficient",
-            "dedendum_coefficient",
-            "youngs_modulus",
-            "poisson_ratio",
-        )
-        return GearPair(pinion=gear["driver"], gear=gear["driven"], **{k: getattr(m, k) for k in keys})
+            try:
+                out[m.name] = GearPair(
+                    pinion=teeth["driver"], gear=teeth["driven"], **{k: getattr(m, k) for k in keys}
+                )
+            except ValidationError as exc:  # the pair's own messages, one line
+                why = "; ".join(
+                    " ".join([".".join(map(str, e["loc"])), e["msg"].removeprefix("Value error, ")]).strip()
+                    for e in exc.errors()
+                )
+                raise ValueError(f"mesh {m.name}: {why}") from None
+        return out
 
     # -- bodies and coordinates ---------------------------------------------------------------
     @cached_property
