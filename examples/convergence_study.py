@@ -1,7 +1,7 @@
 """Convergence through hundreds of impacts: DOP853 and DOPRI5 with events against fixed-step RK4, blind and
 with events.
 
-The paper preset (chen2026: DTVMS, μ = 0.1) at Ω = 0.8 from the static state: the response settles on a
+The paper preset (chen2026-chord: DTVMS, μ = 0.1) at Ω = 0.8 from the static state: the response settles on a
 period-1 attractor with a contact loss and a drive-side impact in every mesh period (~400 contact events
 in 200 periods) and, per period, three stiffness breakpoints. The attractor contracts errors instead of
 amplifying them, so the global error measures the integrator, not chaos. Errors are taken against the
@@ -212,7 +212,7 @@ def plot(res, path: Path) -> Path:
 
 
 def main(out: Path) -> dict:
-    res = study(gd.GearBearingSystem.from_preset("chen2026"))
+    res = study(gd.GearBearingSystem.from_preset("chen2026-chord"))
     print_tables(res)
     print(f"\nfigure: {plot(res, out)}")
     return res

@@ -1,4 +1,4 @@
-"""Vibration signatures of a growing root crack on one pinion tooth of the chen2026 pair.
+"""Vibration signatures of a growing root crack on one pinion tooth of the chen2026-chord pair.
 
 Crack depths 0 … 2 mm (angle 45°) on pinion tooth 0; at each depth a revolution-periodic response
 at Ω = 0.9 (each depth starts from the last one's final state, as a crack grows on a test rig),
@@ -36,7 +36,7 @@ def fmt(x, spec: str = ".3f", floor: float = 0.0) -> str:
 
 
 def study_of_crack():
-    config = load_config(preset_path("chen2026"))
+    config = load_config(preset_path("chen2026-chord"))
     cases = jobs.damage_cases(jobs.system_of(config), "crack_depth", DEPTHS, tooth=0, gear="pinion")
     return signatures.severity_study(
         cases,

@@ -1,4 +1,4 @@
-"""Mesh stiffness of the chen2026 pair with a root crack on pinion tooth 0, against its depth.
+"""Mesh stiffness of the chen2026-chord pair with a root crack on pinion tooth 0, against its depth.
 
 Prints the Markdown tables of docs/damage.md ("Stiffness of damaged teeth") and writes its
 figure: the mesh stiffness around the mesh periods where the cracked tooth is in contact, and
@@ -141,7 +141,7 @@ def plot(rows: list[tuple[float, DamagedMesh]], out: Path) -> Path:
 
 
 def main(out: Path) -> None:
-    system = gd.GearBearingSystem.from_preset("chen2026")
+    system = gd.GearBearingSystem.from_preset("chen2026-chord")
     rows = crack_table(system)
     other_damage_table(system)
     print(f"\nwrote {plot(rows, out)}")

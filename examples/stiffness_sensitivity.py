@@ -1,5 +1,5 @@
 """How the mean TVMS of the paper's pair depends on what the paper does not print, on the
-chen2026 preset's variant (its θ_f is the chord angle it was calibrated with).
+chen2026-chord preset's variant (the chord θ_f: the numbers of docs/stiffness.md's first table).
 
 Prints Markdown tables: a0 against the bore radii, against E and ν, and the fitted w of the
 free-frequency Fourier fit against the length of the fitted window. Run:
@@ -11,11 +11,11 @@ import warnings
 import geardyn as gd
 
 ISO_MEAN, PAPER_A0 = 5.14e8, 5.5139e8
-PRESET_VARIANT = gd.GearBearingSystem.from_preset("chen2026").tvms_variant  # its θ_f: the chord angle
+PRESET_VARIANT = gd.GearBearingSystem.from_preset("chen2026-chord").tvms_variant  # its θ_f: the chord angle
 
 
 def mean(**overrides):
-    pair = gd.GearPair.from_preset("chen2026", **overrides)
+    pair = gd.GearPair.from_preset("chen2026-chord", **overrides)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # fillet fit range warnings: reported in the table
         return gd.mesh_stiffness(pair, mu=0.1, variant=PRESET_VARIANT).mean, pair
@@ -39,7 +39,7 @@ for e, nu in [(200, 0.3), (206, 0.3), (210, 0.3), (206, 0.28), (206, 0.32)]:
     a0, _ = mean(youngs_modulus=e * 1e9, poisson_ratio=nu)
     print(row(f"{e}, {nu}", a0))
 
-k = gd.mesh_stiffness(gd.GearPair.from_preset("chen2026"), mu=0.1, variant=PRESET_VARIANT)
+k = gd.mesh_stiffness(gd.GearPair.from_preset("chen2026-chord"), mu=0.1, variant=PRESET_VARIANT)
 print("\n| fit window [mesh periods] | fitted w | error vs z1 = 19 |")
 print("|---|---|---|")
 for n in (1, 2, 3, 4, 4.5, 5, 10):

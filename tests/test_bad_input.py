@@ -72,7 +72,18 @@ def test_every_subcommand_prints_strict_json(command, tmp_path):
 
 
 def test_orbit_json_has_null_where_no_contact_was_lost(tmp_path):
-    r = geardyn("orbit", "--omega", "0.9", "--json", "--out", tmp_path / "o", cwd=tmp_path, timeout=120)
+    r = geardyn(
+        "orbit",
+        "--preset",
+        "chen2026-chord",
+        "--omega",
+        "0.9",
+        "--json",
+        "--out",
+        tmp_path / "o",
+        cwd=tmp_path,
+        timeout=120,
+    )
     s = strict_json(r.stdout)
     assert s["impacts"]["contact_loss"] == 0 and s["min_loss_speed"] is None
 
@@ -253,7 +264,7 @@ def test_an_unsettled_response_says_so(tmp_path):
     """Ω = 0.9: from rest the response decays onto its P-1 orbit (largest Lyapunov exponent
     −0.062 per period, no chaotic transient on the way: rounding-insensitive); 20 periods in, the
     record still carries the decay; after the default transient it is the P-1 orbit."""
-    args = ["response", "--omega", "0.9"]
+    args = ["response", "--preset", "chen2026-chord", "--omega", "0.9"]
     unsettled = [*args, "--transient", "20"]
     r = geardyn(*unsettled, "--json", "--out", tmp_path / "a", cwd=tmp_path, timeout=120)
     s = strict_json(r.stdout)
@@ -269,7 +280,7 @@ def test_disengagement_from_rest_flags_its_chaotic_transient(tmp_path):
     """From rest at Ω = 0.95 the first 1869 periods are chaotic (68 % separated) before the P-1
     attractor (7.9 %): after a transient of 500 the batches of the record disagree, and the
     summary says so (the default transient, 5000, is past them: tests/test_first_example.py)."""
-    args = ["disengagement", "--omega", "0.95", "--transient", "500", "--json"]
+    args = ["disengagement", "--preset", "chen2026-chord", "--omega", "0.95", "--transient", "500", "--json"]
     r = geardyn(*args, "--out", tmp_path / "d", cwd=tmp_path, timeout=120)
     s = strict_json(r.stdout)
     assert s["motion"] == "P-1" and s["settled"] == "not settled"
@@ -340,10 +351,12 @@ def test_a_warning_is_one_line_and_the_result_records_it(tmp_path):
     warned = [line for line in r.stderr.splitlines() if line.strip()]
     assert warned == [
         "warning: pinion: Rf / bore_radius = 1.031 is outside the Sainsot fit range [1.4, 7.0]; "
-        "fillet compliance extrapolated"
+        "fillet compliance extrapolated",
+        "warning: pinion: fillet-foundation angle θ_f [rad] = 0.1586 is outside the Sainsot fit "
+        "range [0.01, 0.12]; fillet compliance extrapolated",
     ], r.stderr
     notes = json.loads(read_netcdf(tmp_path / "t" / "tvms.nc").attrs["stiffness_notes_json"])
-    assert notes == [warned[0].removeprefix("warning: ")]
+    assert notes == [w.removeprefix("warning: ") for w in warned]
 
 
 # -- Ω grids: increasing, at least two values, printed as entered -----------------------------

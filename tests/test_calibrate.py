@@ -54,21 +54,39 @@ def test_write_preset_round_trips(base, tmp_path):
 
 
 @pytest.mark.slow
-def test_the_preset_reproduces_its_calibration_objective(base):
-    """The preset's calibrated values, re-evaluated with the current core, give the objective the
-    calibration recorded. The periodic parts are fixed by the integration tolerance (1e-3); the
-    mean disengagement over the chaotic range moves with round-off (observed 0.0068 between two
-    builds of the core), hence 0.02 there and in J. (Re-running the search itself need not land on
-    the same point: its path depends on the last bits of every objective; docs/calibration.md.)"""
-    c = tomllib.loads(preset_path("chen2026").read_text())["calibration"]
+@pytest.mark.parametrize("preset", ["chen2026", "chen2026-chord", "chen2026-paper-stiffness"])
+def test_each_calibrated_preset_reproduces_its_objective(preset):
+    """A calibrated preset's values, re-evaluated with the current core, give the objective its
+    [calibration] records (`route_objective` or the sweep `objective`, by its method).
+    Route: the located bifurcations to 1e-5 in Ω (6 digits recorded, located to 1e-6), P-1 / P-2
+    disengagement to 1e-3; the chaotic mean moves with round-off (observed 0.0068 between two
+    builds of the core), hence 0.02 there and 0.4 in J (0.02 / 0.05). Sweep: the periodic parts
+    are fixed by the integration tolerance (1e-3), the chaotic mean to 0.02 as above, and so J.
+    (Re-running the search itself need not land on the same point: its path depends on the last
+    bits of every objective; docs/calibration.md.)"""
+    base = gd.GearBearingSystem.from_preset(preset)
+    c = tomllib.loads(preset_path(preset).read_text())["calibration"]
     record = cal.CalibrationRecord(**c)
-    settings = cal.Settings(**{k: getattr(record, k) for k in cal.Settings.model_fields})
-    got = cal.objective(base, settings)
-    assert got["sequence_score"] == pytest.approx(c["sequence_score"], abs=1e-6)
+    if c["method"] == "route":
+        # (a record written before --bounds and --fold has them unset: the search had their defaults)
+        given = {k: getattr(record, k) for k in cal.RouteSettings.model_fields}
+        got = cal.route_objective(
+            base, cal.RouteSettings(**{k: v for k, v in given.items() if v is not None})
+        )
+        for name in cal.ROUTE_TARGETS:
+            recorded, now = c.get(f"omega_{name}"), got[f"omega_{name}"]
+            assert (recorded is None) == (now is None), name
+            if now is not None:
+                assert now == pytest.approx(recorded, abs=1e-5), name
+        j_tol = 0.4
+    else:
+        got = cal.objective(base, cal.Settings(**{k: getattr(record, k) for k in cal.Settings.model_fields}))
+        assert got["sequence_score"] == pytest.approx(c["sequence_score"], abs=1e-6)
+        j_tol = 0.02
     assert got["d_p1"] == pytest.approx(c["d_p1"], abs=1e-3)
     assert got["d_p2"] == pytest.approx(c["d_p2"], abs=1e-3)
     assert got["d_chaos"] == pytest.approx(c["d_chaos"], abs=0.02)
-    assert got["objective"] == pytest.approx(c["objective"], abs=0.02)
+    assert got["objective"] == pytest.approx(c["objective"], abs=j_tol)
 
 
 # -- the route objective (continuation) and its search ------------------------------------------
@@ -255,30 +273,6 @@ def test_the_backlash_is_redundant_with_the_load_and_the_te_even_with_back_conta
     ra, rb = simulate(a, **kw), simulate(b, **kw)
     assert ra.attrs["back_impact_count"] > 0
     np.testing.assert_array_equal(ra.delta.values / a.half_backlash, rb.delta.values / b.half_backlash)
-
-
-@pytest.mark.slow
-def test_the_paper_stiffness_preset_reproduces_its_route_objective(paper_base):
-    """The chen2026-paper-stiffness preset's calibrated values, re-evaluated with the current core,
-    give the route objective its [calibration] records: the located bifurcations to 1e-5 in Ω
-    (6 digits recorded, located to 1e-6), P-1 / P-2 disengagement to 1e-3; the chaotic mean moves
-    with round-off (as for the sweep objective), hence 0.02 there and 0.4 in J (0.02 / 0.05)."""
-    c = tomllib.loads(preset_path("chen2026-paper-stiffness").read_text())["calibration"]
-    assert c["method"] == "route"
-    record = cal.CalibrationRecord(**c)
-    # (a record written before --bounds and --fold has them unset: the search had their defaults)
-    given = {k: getattr(record, k) for k in cal.RouteSettings.model_fields}
-    settings = cal.RouteSettings(**{k: v for k, v in given.items() if v is not None})
-    got = cal.route_objective(paper_base, settings)
-    for name in cal.ROUTE_TARGETS:
-        recorded, now = c.get(f"omega_{name}"), got[f"omega_{name}"]
-        assert (recorded is None) == (now is None), name
-        if now is not None:
-            assert now == pytest.approx(recorded, abs=1e-5), name
-    assert got["d_p1"] == pytest.approx(c["d_p1"], abs=1e-3)
-    assert got["d_p2"] == pytest.approx(c["d_p2"], abs=1e-3)
-    assert got["d_chaos"] == pytest.approx(c["d_chaos"], abs=0.02)
-    assert got["objective"] == pytest.approx(c["objective"], abs=0.4)
 
 
 def test_a_stable_branch_that_folds_jumps_and_goes_on(paper_base):

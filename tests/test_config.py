@@ -24,7 +24,7 @@ from geardyn.studies import calibrate as cal
 
 ROOT = Path(__file__).resolve().parents[1]
 GEARDYN = Path(sys.executable).parent / "geardyn"
-PRESET = cfg.load_config(cfg.preset_path("chen2026"))
+PRESET = cfg.load_config(cfg.preset_path("chen2026-chord"))
 NOISE = ("pydantic", "http", "Input should", "Value error", "Traceback")
 
 
@@ -124,6 +124,20 @@ def test_set_reaches_every_table():
     system = gd.GearBearingSystem.from_config(c)
     assert system.pair.pressure_angle == pytest.approx(math.radians(22.5)) and system.pair.pinion.z == 20
     assert system.mu == 0.05 and system.te[0].amplitude == 2e-6 and system.fourier[0] == 5e8
+
+
+def test_a_te_set_one_way_replaces_the_bases_other_way():
+    """The chen2026 preset gives its TE as a list of harmonics, chen2026-chord as te_amplitude:
+    an override in either form replaces the other; both forms in the overrides are refused."""
+    c = cfg.resolve(sets=["system.te_amplitude=2e-6"])
+    assert "te" not in c["system"]
+    assert [(h.order, h.amplitude) for h in gd.GearBearingSystem.from_config(c).te] == [(1, 2e-6)]
+    harmonics = '[{"order": 1, "amplitude": 3e-6}, {"order": 2, "amplitude": 1e-6, "phase": 0.5}]'
+    c = cfg.resolve("chen2026-chord", sets=[f"system.te={harmonics}"])
+    assert "te_amplitude" not in c["system"]
+    assert [h.amplitude for h in gd.GearBearingSystem.from_config(c).te] == [3e-6, 1e-6]
+    with pytest.raises(ConfigError, match="give te or te_amplitude, not both"):
+        cfg.resolve(sets=["system.te_amplitude=2e-6", f"system.te={harmonics}"])
 
 
 # -- one source of μ and the Fourier settings -------------------------------------------------
@@ -369,9 +383,9 @@ def test_write_preset_keeps_the_units_and_the_values(tmp_path):
         "settings": {k: c[k] for k in cal.Settings.model_fields},
     }
     path = tmp_path / "p.toml"
-    path.write_text(cfg.preset_path("chen2026").read_text())
+    path.write_text(cfg.preset_path("chen2026-chord").read_text())
     cal.write_preset(path, result)
-    assert path.read_text() == cfg.preset_path("chen2026").read_text()  # the preset is what it writes
+    assert path.read_text() == cfg.preset_path("chen2026-chord").read_text()  # the preset is what it writes
     assert _numbers_without_their_unit(path.read_text()) == []
 
 

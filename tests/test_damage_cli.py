@@ -22,7 +22,19 @@ FILES = {"damage.nc", "indicators.csv", "indicators.png", "spectra.png"}
 @pytest.fixture(scope="module")
 def crack_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("damage")
-    r = geardyn("damage", "--crack-depth", "0:0.002:3", *SMALL, "--json", "--out", out, cwd=out, timeout=300)
+    r = geardyn(
+        "damage",
+        "--preset",
+        "chen2026-chord",
+        "--crack-depth",
+        "0:0.002:3",
+        *SMALL,
+        "--json",
+        "--out",
+        out,
+        cwd=out,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     return out, strict_json(r.stdout)
 
@@ -204,7 +216,7 @@ def test_a_response_of_a_cracked_pair_records_enough_revolutions_to_be_judged(tm
 
     config = tmp_path / "cracked.toml"
     config.write_text(
-        preset_path("chen2026").read_text()
+        preset_path("chen2026-chord").read_text()
         + '\n[[system.damage]]\nkind = "crack"\ngear = "pinion"\ntooth = 0\ndepth = 1.5e-3\n'
     )
     args = ["response", "--config", config, "--omega", "0.9", "--samples", "8", "--json"]
@@ -237,7 +249,7 @@ def test_a_bad_damage_table_is_refused_by_its_place_and_key(table, message, tmp_
     from geardyn.config import preset_path
 
     config = tmp_path / "bad.toml"
-    config.write_text(preset_path("chen2026").read_text() + "\n[[system.damage]]\n" + table)
+    config.write_text(preset_path("chen2026-chord").read_text() + "\n[[system.damage]]\n" + table)
     r = geardyn("response", "--config", config, "--omega", "0.9", "--out", tmp_path / "o", cwd=tmp_path)
     assert_clean_refusal(r)
     assert message in r.stderr and "{" not in r.stderr, r.stderr

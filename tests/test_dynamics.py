@@ -19,7 +19,7 @@ from bearing_reference import paper_table2  # noqa: E402
 
 @pytest.fixture(scope="module")
 def paper():
-    return gd.GearBearingSystem.from_preset("chen2026")
+    return gd.GearBearingSystem.from_preset("chen2026-chord")
 
 
 def linear_system(paper, **kw):

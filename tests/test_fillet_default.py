@@ -129,7 +129,7 @@ def test_unknown_fillet_height_is_refused():
 
 def test_config_fillet_height_reaches_the_system():
     config = apply_overrides(
-        load_config(preset_path("chen2026")), ["stiffness.variant.fillet_height=root_circle"]
+        load_config(preset_path("chen2026-chord")), ["stiffness.variant.fillet_height=root_circle"]
     )
     system = gd.GearBearingSystem.from_config(config)
     chosen = {"fillet_angle": "chord", "fillet_height": "root_circle"}  # (the preset's θ_f)
@@ -139,8 +139,8 @@ def test_config_fillet_height_reaches_the_system():
 
 def test_the_default_fillet_angle_is_the_rack_generated_one():
     """A pair's default TVMS has Sainsot's θ_f of a rack-cut tooth (ISO 53 profile A, ρ* = 0.38),
-    in the API and in a config that sets no variant; the chen2026 preset keeps the chord angle
-    it was calibrated with, and says so in its variant."""
+    in the API and in a config that sets no variant, as the chen2026 preset; chen2026-chord keeps
+    the chord angle its calibration was made on, and says so in its variant."""
     assert TVMSVariant().fillet_angle == "rack_generated"
     pair = gd.GearPair.from_preset("ks1991")
     rack = {"fillet_angle": "rack_generated", "rack_tip_radius": 0.38}
@@ -149,9 +149,9 @@ def test_the_default_fillet_angle_is_the_rack_generated_one():
         gd.mesh_stiffness(pair, 0.0).mean
         > 1.15 * gd.mesh_stiffness(pair, 0.0, {"fillet_angle": "chord"}).mean
     )
+    assert load_config(preset_path("chen2026-chord"))["stiffness"]["variant"] == {"fillet_angle": "chord"}
     config = load_config(preset_path("chen2026"))
-    assert config["stiffness"]["variant"] == {"fillet_angle": "chord"}
-    del config["stiffness"]["variant"]
+    assert "variant" not in config["stiffness"]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FilletFitRangeWarning)  # the pinion's θ_f, 0.159
         assert gd.GearBearingSystem.from_config(config).tvms_variant == TVMSVariant()

@@ -22,17 +22,21 @@ def _geardyn(*args) -> dict:
     return json.loads(r.stdout)
 
 
-@pytest.fixture(scope="module")
-def orbit(tmp_path_factory):
+def stable_orbit(preset: str, out) -> dict:
     """The P-1 orbit at Ω = 0.95 by shooting (the CLI), and one period run from its state: the
     orbit's own disengagement ratio and stroboscopic δ, with no transient at all."""
-    s = _geardyn("orbit", "--omega", str(OMEGA), "--out", str(tmp_path_factory.mktemp("orbit")))
+    s = _geardyn("orbit", "--preset", preset, "--omega", str(OMEGA), "--out", str(out))
     assert s["stable"] and max(s["multipliers_abs"]) < 1
-    system = gd.GearBearingSystem.from_preset("chen2026")
+    system = gd.GearBearingSystem.from_preset(preset)
     one = gd.simulate(
         system, omega=OMEGA, transient=0, periods=1, initial_state=s["state"], samples_per_period=0
     )
     return {"disengagement_ratio": one.attrs["disengagement_ratio"], "delta": float(one.strobe_delta[0])}
+
+
+@pytest.fixture(scope="module")
+def orbit(tmp_path_factory):
+    return stable_orbit("chen2026", tmp_path_factory.mktemp("orbit"))
 
 
 def test_the_first_response_is_the_stable_orbit(orbit, tmp_path):
@@ -54,11 +58,12 @@ def test_the_default_disengagement_is_the_settled_orbits(orbit, tmp_path):
     assert written["disengagement_ratio"] == s["disengagement_ratio"]
 
 
-def test_the_headline_ratio_leaves_a_transient_in_the_record_out(orbit):
-    """From rest with no transient the record starts in the chaotic wandering (1869 periods at
-    Ω = 0.95) and ends on the orbit: the headline (second half) is the orbit's, the whole
-    record's value is not."""
-    system = gd.GearBearingSystem.from_preset("chen2026")
+def test_the_headline_ratio_leaves_a_transient_in_the_record_out(tmp_path):
+    """On chen2026-chord, from rest with no transient the record starts in the chaotic wandering
+    (1869 periods at Ω = 0.95) and ends on the orbit: the headline (second half) is the orbit's,
+    the whole record's value is not. (chen2026 settles from rest within a few hundred periods.)"""
+    orbit = stable_orbit("chen2026-chord", tmp_path)
+    system = gd.GearBearingSystem.from_preset("chen2026-chord")
     ds = gd.simulate(system, omega=OMEGA, transient=0, periods=8000, samples_per_period=0)
     a = ds.attrs
     assert a["settled"] == "not settled"  # the first half's batches disagree with the second's

@@ -19,7 +19,7 @@ runner = CliRunner()
 
 @pytest.fixture(scope="module")
 def paper():
-    return gd.GearBearingSystem.from_preset("chen2026")
+    return gd.GearBearingSystem.from_preset("chen2026-chord")
 
 
 @pytest.fixture(scope="module")
@@ -404,6 +404,6 @@ def test_a_singular_newton_matrix_is_said_in_the_shooting_terms():
     from geardyn.analysis.floquet import periodic_orbit
     from geardyn.jobs.orbits import settled_guess
 
-    paper = gd.GearBearingSystem.from_preset("chen2026")
+    paper = gd.GearBearingSystem.from_preset("chen2026-chord")
     with pytest.raises(RuntimeError, match=r"Newton matrix M − I is singular"):
         periodic_orbit(paper, 2.0, 1, settled_guess(paper, 2.0, 1))

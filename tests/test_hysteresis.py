@@ -114,7 +114,7 @@ def test_tolerance_defaults_to_the_sweeps_own():
 
 
 def test_a_real_p1_region_swept_both_ways_has_no_band():
-    system = gd.GearBearingSystem.from_preset("chen2026")
+    system = gd.GearBearingSystem.from_preset("chen2026-chord")
     ds = bifurcation(
         system, np.linspace(0.86, 0.89, 7), transient=500, record=48, direction="both", lyapunov_periods=0
     )

@@ -30,7 +30,7 @@ VARS = [k for k in maps.VARIABLES if k not in ("steps", "rhs_evals")] + ["steps"
 
 @pytest.fixture(scope="module")
 def system():
-    return gd.GearBearingSystem.from_preset("chen2026")
+    return gd.GearBearingSystem.from_preset("chen2026-chord")
 
 
 @pytest.fixture(scope="module")
@@ -243,7 +243,7 @@ def test_cli_resumes_an_interrupted_study(system, reference, tmp_path):
             system, {"omega": OMEGA, "mu": MU}, store=store, threads=1, progress=interrupt_after(1), **SMALL
         )
     runner = CliRunner()
-    args = ["map", "--preset", "chen2026", *CLI_AXES, *CLI_SMALL, "--store", str(store), "--json"]
+    args = ["map", "--preset", "chen2026-chord", *CLI_AXES, *CLI_SMALL, "--store", str(store), "--json"]
     r = runner.invoke(app, args)
     assert r.exit_code == 2 and "--resume" in r.output
     r = runner.invoke(app, [*args, "--resume"])
@@ -272,7 +272,7 @@ def test_plot_of_an_incomplete_map_says_so(system, tmp_path):
 
 def test_cli_refuses_bad_axes(tmp_path):
     runner = CliRunner()
-    base = ["map", "--preset", "chen2026", "--store", str(tmp_path / "y.zarr")]
+    base = ["map", "--preset", "chen2026-chord", "--store", str(tmp_path / "y.zarr")]
     r = runner.invoke(app, [*base, "--axis", "omega=0.9:1:4", "--axis", "friction=0:0.1:3"])
     assert r.exit_code == 2 and "unknown axis 'friction'" in r.output
     r = runner.invoke(app, [*base, "--axis", "omega0.9:1:4"])
@@ -308,7 +308,7 @@ def test_cli_refuses_an_axis_value_out_of_range_in_one_line(tmp_path, args, mess
 def test_cli_counts_the_points_not_settled(reference, tmp_path):
     n = int(maps.not_settled(reference).sum())
     assert n > 0  # the small map's transient is short: some of its records are not settled
-    args = ["map", "--preset", "chen2026", *CLI_AXES, *CLI_SMALL, "--store", str(tmp_path / "m.zarr")]
+    args = ["map", "--preset", "chen2026-chord", *CLI_AXES, *CLI_SMALL, "--store", str(tmp_path / "m.zarr")]
     r = CliRunner().invoke(app, args)
     assert r.exit_code == 0, r.output
     assert f"{n} of 24 points not settled; their records' halves disagree: a longer --transient" in r.output
@@ -374,7 +374,7 @@ def test_map_marks_the_papers_mu_only_for_the_papers_config(tmp_path, monkeypatc
     plot = map_figure.plot_parameter_map
     monkeypatch.setattr(map_figure, "plot_parameter_map", spy)
     axes = {"omega": np.linspace(0.96, 0.97, 2), "mu": [0.05, 0.1]}
-    run_map(resolve("chen2026", sets=sets), tmp_path / "m.zarr", axes, transient=10, record=8)
+    run_map(resolve("chen2026-chord", sets=sets), tmp_path / "m.zarr", axes, transient=10, record=8)
     assert drawn == [mark]
 
 
@@ -444,7 +444,17 @@ def test_killing_a_worker_mid_study_loses_nothing(system, client, tmp_path):
 
 def test_cli_with_a_local_cluster(reference, tmp_path):
     store = tmp_path / "w.zarr"
-    args = ["map", "--preset", "chen2026", *CLI_AXES, *CLI_SMALL, "--store", str(store), "--workers", "2"]
+    args = [
+        "map",
+        "--preset",
+        "chen2026-chord",
+        *CLI_AXES,
+        *CLI_SMALL,
+        "--store",
+        str(store),
+        "--workers",
+        "2",
+    ]
     r = CliRunner().invoke(app, [*args, "--json"])
     assert r.exit_code == 0, r.output
     s = json.loads(r.stdout)

@@ -147,13 +147,13 @@ def test_extrapolated_fillet_fit_is_recorded_in_every_result():
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FilletFitRangeWarning)
-        system = gd.GearBearingSystem.from_preset("chen2026").with_(
-            pair=gd.GearPair.from_preset("chen2026", pinion={"z": 19, "bore_radius": 0.0160})
+        system = gd.GearBearingSystem.from_preset("chen2026-chord").with_(
+            pair=gd.GearPair.from_preset("chen2026-chord", pinion={"z": 19, "bore_radius": 0.0160})
         )
         notes = system.dtvms.notes
         assert len(notes) == 1 and "Rf / bore_radius = 1.031" in notes[0]
         assert strict(system.dtvms.to_dataset().attrs["stiffness_notes_json"]) == notes
         ds = gd.simulate(system, omega=0.9, transient=2, periods=2, lyapunov_periods=0)
     assert strict(ds.attrs["stiffness_notes_json"]) == notes
-    plain = gd.simulate(gd.GearBearingSystem.from_preset("chen2026"), omega=0.9, transient=2, periods=2)
+    plain = gd.simulate(gd.GearBearingSystem.from_preset("chen2026-chord"), omega=0.9, transient=2, periods=2)
     assert strict(plain.attrs["stiffness_notes_json"]) == []

@@ -36,7 +36,7 @@ def reducer(reducer_toml):
 
 @pytest.fixture(scope="module")
 def paper():
-    return gd.GearBearingSystem.from_preset("chen2026")
+    return gd.GearBearingSystem.from_preset("chen2026-chord")
 
 
 def _as_4dof(state3):

@@ -142,7 +142,7 @@ def test_ctrl_c_ends_every_long_run_within_a_second(command, tmp_path):
     second after its first line (the estimate, at once): exit 130 within INTERRUPT_S (a second,
     and half a second for a shared machine), a message, and no result file (only the work
     --resume continues: checkpoints, the map's store, the calibration log)."""
-    from tests.test_sizing import INTERRUPT_S
+    from tests.test_sizing import INTERRUPT_S, first_line
 
     out = tmp_path / "out"
     run = subprocess.Popen(
@@ -153,7 +153,7 @@ def test_ctrl_c_ends_every_long_run_within_a_second(command, tmp_path):
         **SIGINT_DEFAULT,
     )
     try:
-        first = run.stderr.readline()
+        first = first_line(run.stderr)
         assert first.startswith("estimate: "), first
         time.sleep(1.0)  # inside its work
         assert run.poll() is None, run.stderr.read()
@@ -323,7 +323,11 @@ def test_a_damaged_calibration_log_is_named_and_a_cut_last_line_redone(tmp_path)
     log.write_text("\n".join([*lines[:-1], lines[-1][: len(lines[-1]) // 2]]))  # an append cut short
     again = geardyn(*args, "--resume")  # the log of an interrupted search: continued on request
     assert again.returncode == 0, again.stderr
-    assert json.loads(again.stdout)["best"] == json.loads(first.stdout)["best"]
+
+    def best(run):  # (its wall time aside)
+        return {k: v for k, v in json.loads(run.stdout)["best"].items() if k != "seconds"}
+
+    assert best(again) == best(first)
     assert len(log.read_text().splitlines()) == len(lines)
     log.write_text("{ not json\n" + log.read_text())
     assert_names_the_remedy(geardyn(*args), log, "remove it")

@@ -421,15 +421,21 @@ def test_no_paragraph_is_a_wall_of_text(report, own_report):
 
 
 def test_hysteresis_table_is_the_analysis(report):
+    """The bands of the report's own data: the wide ones in a table, row for row, the narrow ones
+    counted in the text (the quick diagram of chen2026 has only narrow ones)."""
+    from geardyn.studies.report.findings import BAND_TABLE_MIN_VALUES
+
     bands = hysteresis_bands(read_netcdf(report / "data" / "bifurcation_dtvms.nc"))
-    assert bands  # the quick diagram has coexisting attractors (up chaotic, down P-1 near 0.95)
-    table = next(
-        t for t in _html_tables((report / "index.html").read_text()) if t[0][0] == "hysteresis band Ω"
-    )
-    wide = [b for b in bands if b.count >= 4]
-    assert table[1:] == [
-        [f"({b.start:.5f}, {b.end:.5f})", str(b.count), ", ".join(b.up), ", ".join(b.down)] for b in wide
-    ]
+    assert bands  # the quick diagram has coexisting attractors
+    html = (report / "index.html").read_text()
+    tables = [t for t in _html_tables(html) if t[0][0] == "hysteresis band Ω"]
+    wide = [b for b in bands if b.count >= BAND_TABLE_MIN_VALUES]
+    assert [t[1:] for t in tables] == [
+        [[f"({b.start:.5f}, {b.end:.5f})", str(b.count), ", ".join(b.up), ", ".join(b.down)] for b in wide]
+    ][: len(wide) and 1]
+    narrow = [b for b in bands if b.count < BAND_TABLE_MIN_VALUES]
+    if narrow:
+        assert f"{len(narrow)} narrower band(s) ({sum(b.count for b in narrow)} values)" in html
     with (report / "data" / "hysteresis_dtvms.csv").open() as fh:
         assert len(list(csv.reader(fh))) == 1 + len(bands)
 
@@ -502,7 +508,7 @@ def test_report_in_headless_chromium(report):
     assert all(i["complete"] and i["width"] > 0 for i in checks["images"]), checks["images"]
     assert len(checks["toc"]) >= 8 and all(t["resolves"] for t in checks["toc"]), checks["toc"]
     assert max(checks["paragraphs"]) <= MAX_PARAGRAPH
-    assert "hysteresis band Ω" in checks["tables"]
+    assert "quantity" in checks["tables"]  # the paper-vs-geardyn table rendered
     assert checks["external"] == [] and checks["resources"] == []  # self-contained: the network is closed
     assert checks["local"] == ["paper-stiffness/index.html"]  # the link to the second part, which exists
     assert all((report / u).is_file() for u in checks["local"])

@@ -33,7 +33,7 @@ WEAK = 3  # the weak tooth pair: it enters contact in mesh period 3 of the revol
 
 @pytest.fixture(scope="module")
 def healthy():
-    return gd.GearBearingSystem.from_preset("chen2026")
+    return gd.GearBearingSystem.from_preset("chen2026-chord")
 
 
 def z1(system) -> int:
@@ -212,7 +212,7 @@ def test_an_independent_dop853_reference_agrees(healthy):
     spall, depth, x0, bump = (0.2, 0.45), 0.6, 8.0, 0.02 * b
     teeth = spalled(torsional, tooth=WEAK, spall=spall, x0=x0, amplitude=bump, depth=depth)
     model, _ = model_with(torsional, teeth)
-    config = tomllib.loads(preset_path("chen2026").read_text())
+    config = tomllib.loads(preset_path("chen2026-chord").read_text())
     config["system"].update(form="torsional", load_torque=6 * config["system"]["load_torque"])
     reference = RevolutionModel(config, Damage(r, WEAK, *spall, depth, x0, bump))
     rpm = 9500.0
@@ -342,7 +342,7 @@ def test_damage_goes_through_the_damage_models(healthy):
         and spalled_core.breakpoints(1) == healthy.core.breakpoints()
     )
     assert cracked.with_(mu=0.05).damage == cracked.damage
-    config = load_config(preset_path("chen2026"))
+    config = load_config(preset_path("chen2026-chord"))
     config["system"]["damage"] = [crack]  # [[system.damage]] in a file
     assert gd.GearBearingSystem.from_config(config).damage == cracked.damage
     ds = gd.simulate(cracked, omega=OMEGA, transient=0, periods=z1(healthy), samples_per_period=4)

@@ -37,7 +37,7 @@ THRESHOLD = 5e-3  # the classification's exponent threshold per mesh period (doc
 
 @pytest.fixture(scope="module")
 def system():
-    return gd.GearBearingSystem.from_preset("chen2026")
+    return gd.GearBearingSystem.from_preset("chen2026-chord")
 
 
 def _run(system, state, transient, lyapunov_periods=0, periods=100):
@@ -134,7 +134,7 @@ def test_the_frequency_response_counts_values_of_unknown_settledness(tmp_path):
     from geardyn.io.datasets import read_netcdf
 
     out = tmp_path / "fr"
-    args = ["frequency-response", "--preset", "chen2026", "--omega", "0.95:1.05:11", "--out", str(out)]
+    args = ["frequency-response", "--preset", "chen2026-chord", "--omega", "0.95:1.05:11", "--out", str(out)]
     r = subprocess.run(
         [sys.executable, "-m", "geardyn", *args, "--json"], capture_output=True, text=True, timeout=600
     )

@@ -185,7 +185,7 @@ def healthy_at(damaged, samples_per_period: int = 64):
 def healthy():
     import geardyn as gd
 
-    return healthy_at(gd.GearBearingSystem.from_preset("chen2026"))
+    return healthy_at(gd.GearBearingSystem.from_preset("chen2026-chord"))
 
 
 def test_healthy_response_has_mesh_harmonics_only(healthy):
@@ -209,7 +209,7 @@ def test_bearing_accelerations_are_the_derivative_of_the_velocities():
     smooth stiffness (fttvms) to O(h²), while the DTVMS's jumps would smear a differentiation."""
     import geardyn as gd
 
-    system = gd.GearBearingSystem.from_preset("chen2026", stiffness="fttvms")
+    system = gd.GearBearingSystem.from_preset("chen2026-chord", stiffness="fttvms")
     ds = gd.simulate(
         system, omega=0.9, transient=100, periods=19, samples_per_period=256, rtol=1e-11, atol=1e-13
     )
@@ -250,7 +250,7 @@ def cracked():
     """A 1 mm root crack on pinion tooth 0: the mesh repeats once per pinion revolution."""
     import geardyn as gd
 
-    system = gd.GearBearingSystem.from_preset("chen2026").with_(
+    system = gd.GearBearingSystem.from_preset("chen2026-chord").with_(
         damage=[gd.Crack(gear="pinion", tooth=0, depth=1e-3)]
     )
     z1 = system.pair.pinion.z
@@ -293,7 +293,7 @@ def test_the_revolution_average_starts_at_the_shaft_angle_zero(cracked):
 def test_gear_damage_is_seen_in_gear_orders():
     import geardyn as gd
 
-    system = gd.GearBearingSystem.from_preset("chen2026").with_(
+    system = gd.GearBearingSystem.from_preset("chen2026-chord").with_(
         damage=[gd.Crack(gear="gear", tooth=0, depth=1e-3)]
     )
     z2 = system.pair.gear.z

@@ -27,6 +27,17 @@ SIGINT_DEFAULT = {"preexec_fn": lambda: signal.signal(signal.SIGINT, signal.SIG_
 REFUSAL_S = 60
 
 
+def first_line(stream, timeout: float = REFUSAL_S) -> str:
+    """The first stderr line of a run that is not one of its config's warnings (chen2026 warns of
+    its extrapolated fillet), or "" if none came within timeout seconds."""
+    deadline = time.monotonic() + timeout
+    while True:
+        ready, _, _ = select.select([stream], [], [], max(0.0, deadline - time.monotonic()))
+        line = stream.readline() if ready else ""
+        if not line.startswith("warning: "):
+            return line
+
+
 def geardyn(*args, memory="100M", timeout=REFUSAL_S):
     env = {**os.environ, "GEARDYN_MEMORY_LIMIT": memory}
     return subprocess.run([*GEARDYN, *args], capture_output=True, text=True, env=env, timeout=timeout)
@@ -82,8 +93,7 @@ def test_a_long_orbit_or_branch_is_announced_at_once(tmp_path, args):
         [*GEARDYN, *args, "--out", str(tmp_path / "o")], stderr=subprocess.PIPE, text=True, **SIGINT_DEFAULT
     )
     try:
-        ready, _, _ = select.select([p.stderr], [], [], REFUSAL_S)
-        line = p.stderr.readline() if ready else ""
+        line = first_line(p.stderr)
         assert line.startswith("estimate: the P-") and " min" in line, line
     finally:
         p.send_signal(signal.SIGINT)
@@ -118,8 +128,7 @@ def test_long_request_is_announced_at_once(tmp_path):
         **SIGINT_DEFAULT,
     )
     try:
-        ready, _, _ = select.select([p.stderr], [], [], REFUSAL_S)  # (it printed nothing before)
-        line = p.stderr.readline() if ready else ""
+        line = first_line(p.stderr)  # (it printed nothing before but warnings)
         periods = 1_000_000_000 + RESPONSE_TRANSIENT  # the record and the default transient
         assert line.startswith(f"estimate: {periods} periods") and " h" in line, line
     finally:

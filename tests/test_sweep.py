@@ -17,7 +17,7 @@ from geardyn.analysis.sweep import speculative as speculative_run
 
 @pytest.fixture(scope="module")
 def paper():
-    return gd.GearBearingSystem.from_preset("chen2026")
+    return gd.GearBearingSystem.from_preset("chen2026-chord")
 
 
 @pytest.fixture(scope="module")
@@ -497,7 +497,7 @@ def test_parallel_continuation_is_the_serial_chain(paper, model):
 
 
 def test_zero_threads_is_refused_not_read_as_all_cores():
-    system = gd.GearBearingSystem.from_preset("chen2026")
+    system = gd.GearBearingSystem.from_preset("chen2026-chord")
     with pytest.raises(ValueError, match="threads must be a positive integer, got 0"):
         gd.bifurcation(system, [0.95], transient=1, record=4, threads=0)
 
@@ -517,7 +517,7 @@ def test_a_speculative_sweep_reports_progress_while_the_core_computes(monkeypatc
 
     monkeypatch.setattr(_core, "speculative_points", watched)
     calls = []
-    system = gd.GearBearingSystem.from_preset("chen2026")
+    system = gd.GearBearingSystem.from_preset("chen2026-chord")
     omega = np.linspace(0.95, 1.0, 101)
     bifurcation(
         system,
@@ -609,7 +609,7 @@ def test_the_chain_starts_outside_the_band_and_does_not_flip_with_rtol(paper):
 
 
 def test_a_chain_whose_first_values_are_not_settled_warns():
-    system = gd.GearBearingSystem.from_preset("chen2026")
+    system = gd.GearBearingSystem.from_preset("chen2026-chord")
     with pytest.warns(UserWarning, match=r"first values of the down chain \(Ω = 0\.97"):
         ds = bifurcation(
             system,
@@ -631,7 +631,7 @@ def test_values_after_a_failed_one_are_marked_restarted(monkeypatch, tmp_path):
     from geardyn.engine import options
     from geardyn.jobs import commands as jobs
 
-    system = gd.GearBearingSystem.from_preset("chen2026")
+    system = gd.GearBearingSystem.from_preset("chen2026-chord")
 
     def small_budget(method, rtol, atol):
         return options.solver(method, rtol, atol, max_steps_per_period=40)
@@ -645,7 +645,7 @@ def test_values_after_a_failed_one_are_marked_restarted(monkeypatch, tmp_path):
         assert up.restarted.values.tolist() == [0, 1, 1, 1]
         hand = _serial_chain(system, grid[1:], system.static_state(), transient=100, record=40)
         np.testing.assert_array_equal(up.final_state.values[1:], hand["final_state"])
-    conf = config.resolve("chen2026", None, None)
+    conf = config.resolve("chen2026-chord", None, None)
     s = jobs.bifurcation(conf, tmp_path, np.asarray(grid), transient=100, record=40, lyapunov_periods=0)
     notes = jobs.sweep_notes(s["models"]["dtvms"], "up", grid)
     assert any(n.startswith("3 values restarted (Ω = 0.9000–0.9200)") for n in notes), notes

@@ -163,7 +163,7 @@ def test_a_doubled_branch_through_its_grazings_ends_where_it_merges_back():
 
     from geardyn.jobs import commands as jobs
 
-    system = gd.GearBearingSystem.from_preset("chen2026")
+    system = gd.GearBearingSystem.from_preset("chen2026-chord")
     p1, p2 = floquet.continue_orbit(
         system,
         (0.952, 0.97),

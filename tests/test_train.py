@@ -145,7 +145,7 @@ def test_a_one_mesh_train_has_the_natural_frequency_of_the_pair():
                     "driven": "g",
                     **{k: v for k, v in p.items() if k not in ("pinion", "gear")},
                     "mu": conf["stiffness"]["mu"],
-                    "variant": conf["stiffness"]["variant"],
+                    "variant": conf["stiffness"].get("variant", {}),
                     "half_backlash": s["half_backlash"],
                     "mesh_damping_ratio": s["mesh_damping_ratio"],
                 }

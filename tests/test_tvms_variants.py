@@ -291,11 +291,13 @@ def test_variant_is_frozen_and_typed(pair):
 
 
 def test_config_variant_reaches_the_dynamics_and_the_dataset():
-    config = apply_overrides(load_config(preset_path("chen2026")), ["stiffness.variant.shear=as_printed"])
+    config = apply_overrides(
+        load_config(preset_path("chen2026-chord")), ["stiffness.variant.shear=as_printed"]
+    )
     system = gd.GearBearingSystem.from_config(config)
     assert system.tvms_variant == TVMSVariant(shear="as_printed", **CHORD)  # the preset's θ_f
     assert system.dtvms.mean == stiffness(system.pair, {"shear": "as_printed", **CHORD}).mean
-    assert gd.GearBearingSystem.from_preset("chen2026").dtvms.variant == TVMSVariant(**CHORD)
+    assert gd.GearBearingSystem.from_preset("chen2026-chord").dtvms.variant == TVMSVariant(**CHORD)
     attrs = system.dtvms.to_dataset(periods=1, points_per_period=20).attrs
     assert json.loads(attrs["TVMSVariant_json"])["shear"] == "as_printed"
 
@@ -311,14 +313,14 @@ def test_config_variant_problems_are_config_errors():
 def test_geardyn_tvms_uses_the_configs_variant(tmp_path):
     def geardyn(*args):
         exe = Path(sys.executable).with_name("geardyn")
-        cmd = [str(exe), "tvms", "--out", str(tmp_path), *args]
+        cmd = [str(exe), "tvms", "--preset", "chen2026-chord", "--out", str(tmp_path), *args]
         return subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=tmp_path)
 
     r = geardyn("--set", "stiffness.variant.shear=as_printed", "--json")
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
     assert s["tvms_variant"] == TVMSVariant(shear="as_printed", **CHORD).model_dump()
-    as_printed = stiffness(gd.GearPair.from_preset("chen2026"), {"shear": "as_printed", **CHORD})
+    as_printed = stiffness(gd.GearPair.from_preset("chen2026-chord"), {"shear": "as_printed", **CHORD})
     assert s["mean_stiffness_N_per_m"] == as_printed.mean
     assert (
         "TVMS variant         shear = as_printed, fillet_angle = chord\n"

@@ -16,7 +16,7 @@ TIGHT = dict(rtol=1e-11, atol=1e-13)
 
 @pytest.fixture(scope="module")
 def system():
-    return gd.GearBearingSystem.from_preset("chen2026")
+    return gd.GearBearingSystem.from_preset("chen2026-chord")
 
 
 @pytest.fixture(scope="module")
@@ -158,7 +158,7 @@ def test_a_config_names_its_table_files_relative_to_itself(tmp_path, system):
     rows = "\n".join(f"{a:.17g},{b:.17g}" for a, b in zip(q, system.dtvms.pair_stiffness(q)))
     (tmp_path / "data" / "pair.csv").write_text("q,k\n" + rows + "\n")
     text = (
-        gd.config.preset_path("chen2026")
+        gd.config.preset_path("chen2026-chord")
         .read_text()
         .replace('stiffness = "dtvms"', 'stiffness = "pair_table"')
     )
@@ -179,7 +179,7 @@ def test_the_inverse_problem_recovers_a_known_pair_stiffness(system):
         return cheb.chebval(2 * q / eps - 1, truth) + step * (q >= qp)
 
     q = np.concatenate([_inside_samples(0, qp, 30), _inside_samples(qp, eps, 30)])
-    known = gd.GearBearingSystem.from_preset("chen2026").with_(
+    known = gd.GearBearingSystem.from_preset("chen2026-chord").with_(
         stiffness="pair_table", pair_table={"q": list(q), "k": list(p(q)), "degree": 4}
     )
     fit = gd.fourier_fit(known.pair_stiffness, 8)

@@ -159,8 +159,12 @@ def top_tables() -> list[str]:
 
 
 def dotted_keys() -> set[str]:
-    """Every key as 'table.key' (e.g. 'pair.pinion.z', 'stiffness.mu')."""
-    return {f"{t.name}.{k}" for t in schema().values() if not t.array for k in t.keys}
+    """Every key as 'table.key' (e.g. 'pair.pinion.z', 'stiffness.mu'); an array of tables is
+    one key (e.g. 'system.te')."""
+    tables = schema().values()
+    return {f"{t.name}.{k}" for t in tables if not t.array for k in t.keys} | {
+        t.name for t in tables if t.array
+    }
 
 
 def did_you_mean(word: str, candidates: list[str], fmt: str = "{!r}") -> str:
@@ -209,10 +213,21 @@ def system_from_config(config: dict, **overrides: Any):
     return system.system_from_config(config, schema(), **overrides)
 
 
+#: [system] keys that give the transmission error another way: setting one drops the others the
+#: base config has (a TE is given as te_amplitude/te_phase or as the te list, never both).
+REPLACES = {"te": ("te_amplitude", "te_phase"), "te_amplitude": ("te",)}
+
+
 def apply_overrides(config: dict[str, Any], sets: list[str]) -> dict[str, Any]:
     """Return a copy of config with each 'dotted.key=value' applied (e.g. pair.pinion.z=20);
-    keys the schema does not know are refused (all of them at once)."""
+    keys the schema does not know are refused (all of them at once). A TE given one way replaces
+    the base's other way (`REPLACES`); both ways in the overrides are refused as in a file."""
     out = copy.deepcopy(config)
+    given = {item.split("=", 1)[0].strip() for item in sets if "=" in item}
+    for key in given:
+        for old in REPLACES.get(key.removeprefix("system."), ()) if key.startswith("system.") else ():
+            if f"system.{old}" not in given:
+                out.get("system", {}).pop(old, None)
     problems = []
     for item in sets:
         if "=" not in item:

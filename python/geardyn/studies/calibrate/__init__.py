@@ -11,7 +11,7 @@ a two-harmonic transmission error (amplitude, second-harmonic ratio and phase), 
 within the blanks' bounds (`inertia_bounds`). Search: seeded differential evolution (scipy),
 resumable from its evaluation log (`search_route`).
 
-**sweep** (the chen2026 preset's record): the motion classes of a fast brute-force up-sweep of
+**sweep** (the chen2026-chord preset's record): the motion classes of a fast brute-force up-sweep of
 Ω over [0.95, 1.0] scored against the paper's sequence,
 
     J = (1 − S) + (|d_P1 − 0.168| + |d_P2 − 0.585| + |d_chaos − 0.681|) / 3
@@ -55,7 +55,6 @@ from geardyn.studies.calibrate.landscape import route_influence, route_map
 from geardyn.studies.calibrate.log import BEST_FILE, claim_log, log_records, logged_evaluations, search_of
 from geardyn.studies.calibrate.record import (
     CALIBRATED,
-    REPLACES,
     record_lines,
     system_values,
     target_warnings,
@@ -104,7 +103,6 @@ __all__ = [
     "DISENGAGEMENT_TOL",
     "GearBearingSystem",
     "MISSING",
-    "REPLACES",
     "ROUTE_BRANCH",
     "ROUTE_RANGE",
     "ROUTE_TOL",

@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from geardyn.config import schema
+from geardyn.config import REPLACES, schema
 from geardyn.config.calibration import CalibrationRecord
 from geardyn.io.outdir import write_text
 from geardyn.model.system import GearBearingSystem
@@ -66,10 +66,6 @@ def record_lines(result: dict) -> list[str]:
             for k, v in record.model_dump(exclude_none=True).items()
         ],
     ]
-
-
-#: [system] keys a calibrated key replaces (a transmission error is given one way only).
-REPLACES = {"te": ("te_amplitude", "te_phase"), "te_amplitude": ("te",)}
 
 
 def system_values(config: dict, params: dict) -> dict:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import html
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +17,8 @@ from geardyn.io import outdir
 def interactive_points(ds, direction: str, digits: int = 5) -> dict:
     """The stroboscopic points of one sweep direction for the interactive diagram: per motion
     class (colours as in the static figures) the (Ω, δ [µm]) pairs, repeated points of a value
-    (a P-n orbit's n points, recorded many times) kept once at `digits` significant digits."""
+    kept once at `digits` significant digits; a P-n value gives its last n points (one period of
+    the orbit: rounding alone can split one point that straddles a digit)."""
     sub = ds.sel(direction=direction)
     x, y = sub.omega.values, sub.section_delta.values * plots.MICRO
     motion = sub.motion.values
@@ -24,8 +26,12 @@ def interactive_points(ds, direction: str, digits: int = 5) -> dict:
     classes = []
     for name, color in colors.items():
         xs, ys = [], []
+        period = re.match(r"P-(\d+)", str(name))
         for i in np.flatnonzero(motion == name):
-            values = np.unique(np.array([float(f"{v:.{digits}g}") for v in y[i][np.isfinite(y[i])]]))
+            points = y[i][np.isfinite(y[i])]
+            if period:
+                points = points[-int(period.group(1)) :]
+            values = np.unique(np.array([float(f"{v:.{digits}g}") for v in points]))
             xs += [float(x[i])] * len(values)
             ys += values.tolist()
         classes.append({"name": str(name), "color": color, "x": xs, "y": ys})

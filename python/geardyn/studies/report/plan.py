@@ -62,7 +62,7 @@ PAPER_WINDOW = (0.95, 1.0)
 #: Another pair's window: where its up sweep enters the impacting band of its primary resonance,
 #: found by a coarse frequency response over RESONANCE_SEARCH: the start of the longest run of
 #: values whose disengagement ratio is at least half its largest, from WINDOW_BELOW grid steps
-#: below it to WINDOW_ABOVE above (chen2026: 0.94–1.00, about the paper's 0.95–1.0). Without
+#: below it to WINDOW_ABOVE above (chen2026-chord: 0.94–1.00, about the paper's 0.95–1.0). Without
 #: contact loss anywhere, the band around the largest RMS DTE where it is at least 1/√2 of it.
 RESONANCE_SEARCH = "0.5:1.5:51"
 WINDOW_BELOW, WINDOW_ABOVE = 2, 1
