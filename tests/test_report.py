@@ -9,6 +9,7 @@ import json
 import re
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -17,9 +18,10 @@ from typer.testing import CliRunner
 
 from geardyn.analysis.intervals import Interval, hysteresis_bands, run_option
 from geardyn.cli.main import app
-from geardyn.config import resolve
+from geardyn.config import preset_path, resolve
 from geardyn.io.datasets import read_netcdf
 from geardyn.io.paper import is_paper_config, paper_reported_results
+from geardyn.studies.report.route import LABELS as REPORT_ROUTE_LABELS
 from tests import chromium
 from tests.test_docs import outside_citations
 
@@ -438,6 +440,21 @@ def test_hysteresis_table_is_the_analysis(report):
         assert f"{len(narrow)} narrower band(s) ({sum(b.count for b in narrow)} values)" in html
     with (report / "data" / "hysteresis_dtvms.csv").open() as fh:
         assert len(list(csv.reader(fh))) == 1 + len(bands)
+
+
+def test_the_route_table_is_the_presets_calibration_record(report):
+    """The route section's DTVMS column, recomputed by the report, is the route the chen2026
+    preset's [calibration] records (written by the search, re-evaluated by `make validate`): each
+    point to 1e-5 in Ω (6 digits recorded, 5 shown); FTTVMS beside it, with the shift."""
+    record = tomllib.loads(preset_path("chen2026").read_text())["calibration"]
+    (table,) = [t for t in _html_tables((report / "index.html").read_text()) if t[0][0] == "route point"]
+    rows = {r[0]: r for r in table[1:]}
+    for name, label in REPORT_ROUTE_LABELS.items():
+        dtvms, fttvms, shift = (float(v) for v in rows[label][2:5])
+        assert dtvms == pytest.approx(record[f"omega_{name}"], abs=1e-5), name
+        assert shift == pytest.approx(fttvms - dtvms, abs=1.1e-5), name
+    ratio = rows["disengagement, P-1 at Ω = 0.950"][2]
+    assert ratio == f"{100 * record['d_p1']:.1f} %"
 
 
 def test_short_runs_do_not_match_a_paper_interval(tmp_path):

@@ -75,6 +75,7 @@ from geardyn.studies.calibrate.route_scoring import (
     route_notes,
     route_objective,
     route_points,
+    route_settings_of,
     route_terms,
     stability_margins,
 )
@@ -134,6 +135,7 @@ __all__ = [
     "route_objective",
     "route_params",
     "route_points",
+    "route_settings_of",
     "route_terms",
     "route_unknowns",
     "scored_class",

@@ -67,6 +67,14 @@ class RouteSettings(BaseModel):
 DEFAULT_ROUTE = RouteSettings()
 
 
+def route_settings_of(record: dict | None) -> RouteSettings:
+    """The route settings a preset's [calibration] table was searched with (its unset ones, and
+    all of them for a record of another method, at their defaults; the fold scored)."""
+    if not record or record.get("method") != "route":
+        return DEFAULT_ROUTE.model_copy(update={"fold": True})
+    return RouteSettings(**{k: record[k] for k in RouteSettings.model_fields if record.get(k) is not None})
+
+
 def _distance(omega: float, interval: tuple[float, float]) -> float:
     lo, hi = interval
     return max(lo - omega, 0.0, omega - hi)

@@ -12,6 +12,7 @@ from geardyn.io.outdir import write_csv
 from geardyn.studies.report.basis import system_of
 from geardyn.studies.report.document import Report, md_table
 from geardyn.studies.report.plan import Resolution, Window
+from geardyn.studies.report.route import route_finding
 
 # hysteresis bands of fewer values are counted, not tabulated (all are shaded and in the CSV)
 BAND_TABLE_MIN_VALUES = 4
@@ -48,6 +49,8 @@ def findings_part(rep: Report, config: dict, bif: dict, res: Resolution, threads
     md.append(rk4_finding(rep, config, res, threads, window))
     md.append(hysteresis_finding(rep, bif["dtvms"]))
     md.append(continuation_finding(rep, config, bif, res))
+    if rep.paper:  # the paper's route points are the paper's pair's
+        md.append(route_finding(rep, config))
     return "\n\n".join(md)
 
 
