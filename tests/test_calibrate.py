@@ -66,20 +66,18 @@ def test_each_calibrated_preset_reproduces_its_objective(preset):
     bits of every objective; docs/calibration.md.)"""
     base = gd.GearBearingSystem.from_preset(preset)
     c = tomllib.loads(preset_path(preset).read_text())["calibration"]
-    record = cal.CalibrationRecord(**c)
     if c["method"] == "route":
         # (a record written before --bounds and --fold has them unset: the search had their defaults)
-        given = {k: getattr(record, k) for k in cal.RouteSettings.model_fields}
-        got = cal.route_objective(
-            base, cal.RouteSettings(**{k: v for k, v in given.items() if v is not None})
-        )
-        for name in cal.ROUTE_TARGETS:
+        settings = cal.route_settings_of(c)
+        got = cal.route_objective(base, settings)
+        for name in settings.targets():  # the fold too, where it was scored
             recorded, now = c.get(f"omega_{name}"), got[f"omega_{name}"]
             assert (recorded is None) == (now is None), name
             if now is not None:
                 assert now == pytest.approx(recorded, abs=1e-5), name
         j_tol = 0.4
     else:
+        record = cal.CalibrationRecord(**c)
         got = cal.objective(base, cal.Settings(**{k: getattr(record, k) for k in cal.Settings.model_fields}))
         assert got["sequence_score"] == pytest.approx(c["sequence_score"], abs=1e-6)
         j_tol = 0.02
