@@ -342,6 +342,21 @@ def test_any_broken_config_ends_cleanly_through_the_cli(config, tmp_path_factory
     assert "Traceback" not in r.stderr, r.stderr[-3000:]
 
 
+def test_a_warning_said_many_times_is_printed_once(capsys):
+    """A command that builds its system many times (`geardyn paper` printed chen2026's fillet
+    warning 11 times) says each distinct warning once, in the order first said."""
+    import warnings
+
+    from geardyn.cli.main import _one_line_warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        warnings.showwarning = _one_line_warnings()
+        for text in ("θ_f beyond the fit", "θ_f beyond the fit", "another", "θ_f beyond the fit"):
+            warnings.warn(text, UserWarning, stacklevel=1)
+    assert capsys.readouterr().err.splitlines() == ["warning: θ_f beyond the fit", "warning: another"]
+
+
 def test_a_warning_is_one_line_and_the_result_records_it(tmp_path):
     """A pair outside the fillet fit's range: the command says so in one line per quantity (no
     source file or code line), and its dataset keeps the note."""

@@ -77,9 +77,19 @@ def main(argv: list[str] | None = None) -> int:
     return code
 
 
-def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    """A warning as one line on stderr, like the errors: no source file, line or code."""
-    typer.echo(f"warning: {message}", err=True)
+def _one_line_warnings():
+    """warnings.showwarning for one command: each warning as one line on stderr, like the errors
+    (no source file, line or code), and each distinct one once (a report builds its system many
+    times, each saying the same)."""
+    shown: set[str] = set()
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        text = f"warning: {message}"
+        if text not in shown:
+            shown.add(text)
+            typer.echo(text, err=True)
+
+    return show
 
 
 def _command(argv: list[str] | None) -> int:
@@ -105,7 +115,7 @@ def _dispatch(argv: list[str] | None) -> int:
     usage = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
     try:
         with warnings.catch_warnings():
-            warnings.showwarning = _show_warning
+            warnings.showwarning = _one_line_warnings()
             code = app(args=argv, standalone_mode=False)  # click returns an Exit's code here
     except typer.Exit as e:
         return e.exit_code
