@@ -38,6 +38,7 @@ nav:
   - Frequency response: frequency.md
   - Basins of attraction: basins.md
   - Gear trains: trains.md
+  - Planetary sets: planetary.md
   - The paper reproduced: paper.md
   - Theory:
       - The model: model.md

@@ -15,6 +15,7 @@ from geardyn.engine.simulate import simulate  # noqa: E402  (the function shadow
 from geardyn.figures.basins import plot_basins
 from geardyn.figures.maps import plot_parameter_map
 from geardyn.model.geometry import Gear, GearPair
+from geardyn.model.planetary import PlanetarySet
 from geardyn.model.stiffness import (
     Breakage,
     Crack,
@@ -43,6 +44,7 @@ __all__ = [
     "GearBearingSystem",
     "GearPair",
     "GearTrain",
+    "PlanetarySet",
     "GeardynError",
     "IntegrationError",
     "MeshStiffness",
