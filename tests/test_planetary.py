@@ -163,3 +163,56 @@ def test_a_set_that_cannot_be_built_is_refused(change, message):
     with pytest.raises(ValueError, match=re.escape(message)):
         zr, n = change.get("ring_teeth", args["zr"]), change.get("planets", args["n"])
         planetary(args["zs"], args["zp"], zr, n, **kw)
+
+
+#: Central members held in place by stiff bearings, the ring and the carrier by torsional supports:
+#: the hand calculation of the load sharing below takes the centres as fixed.
+STIFF_CENTRES = dict(
+    sun_bearing_stiffness=1e13,
+    ring_bearing_stiffness=1e13,
+    carrier_bearing_stiffness=1e13,
+    sun_torsional_stiffness=0.0,
+)
+
+
+def test_equally_spaced_planets_share_the_load_exactly():
+    s = planetary(20, 30, 80, 5, sun_torsional_stiffness=0.0)  # the sun carries only the input
+    loads = s.static_loads(25.0)
+    assert loads["load_sharing_factor"] == pytest.approx(1.0, abs=1e-12)
+    share = 25.0 / s.base_radius("sun") / s.planets  # the sun's torque balance
+    for n in range(s.planets):
+        assert loads["forces"][f"sun-planet{n + 1}"] == pytest.approx(share, rel=1e-12)
+
+
+@pytest.mark.parametrize("error", [-10e-6, 4e-6])
+def test_a_pin_error_shifts_the_load_as_the_hand_calculation_says(error):
+    """Centres fixed: each planet's torque balance makes its sun and ring forces equal (F_n), its
+    radial balance keeps ζ_n = 0, and its tangential balance with the pin gives
+    F_n = k_path (u_s + u_r − 2 cos α (u_c + e_n)), k_path = 1/(1/k_sp + 1/k_rp + 4 cos²α / k_p).
+    The sun's torque balance fixes Σ F_n, so F_n = F̄ − 2 cos α k_path (e_n − ē): an error e on
+    planet 1 moves it by −2 cos α k_path e (1 − 1/N) and the others by +2 cos α k_path e / N.
+    To 1e-4 of the shift: the bearings are stiff (1e13 N/m), not rigid."""
+    s = planetary(20, 30, 80, 4, **STIFF_CENTRES)
+    errors = [error, 0.0, 0.0, 0.0]
+    loads = s.static_loads(25.0, errors)
+    a, n = s.pressure_angle, s.planets
+    k_path = 1 / (
+        1 / s.sun_planet_stiffness
+        + 1 / s.ring_planet_stiffness
+        + 4 * math.cos(a) ** 2 / s.planet_bearing_stiffness
+    )
+    mean = 25.0 / s.base_radius("sun") / n
+    expected = [mean - 2 * math.cos(a) * k_path * (e - np.mean(errors)) for e in errors]
+    for i, f in enumerate(expected):
+        got = loads["forces"][f"sun-planet{i + 1}"]
+        assert got == pytest.approx(f, abs=1e-4 * abs(f - mean)), i
+        assert loads["forces"][f"ring-planet{i + 1}"] == pytest.approx(got, rel=1e-4)
+    assert loads["load_sharing_factor"] == pytest.approx(max(expected) / mean, rel=1e-5)
+
+
+def test_a_set_free_to_turn_cannot_carry_a_torque():
+    s = planetary(20, 30, 80, 4, ring_torsional_stiffness=0.0, carrier_torsional_stiffness=0.0)
+    with pytest.raises(ValueError, match="the set is free to turn"):
+        s.static_loads(10.0)
+    with pytest.raises(ValueError, match="pin_errors: give 4 finite values"):
+        planetary(20, 30, 80, 4).static_loads(10.0, [1e-6])

@@ -14,8 +14,9 @@ With identical, equally spaced planets the modes fall in three classes (Lin & Pa
 rotational (6, simple: central members only rotate, every planet moves alike), translational
 (6 pairs of multiplicity 2: central members only translate) and planet modes (3, each of
 multiplicity N − 3: the central members stay at rest). `modes` names each mode's class from its
-shape. The nonlinear dynamics of a planetary set (contact loss per mesh, TVMS, mesh phasing) are
-not built yet.
+shape. `static_loads` gives the linear statics and the planets' load-sharing factor, with pin
+position errors. The nonlinear dynamics of a planetary set (contact loss per mesh, TVMS, mesh
+phasing) are not built yet.
 """
 
 from __future__ import annotations
@@ -201,6 +202,43 @@ class PlanetarySet(BaseModel):
     def stiffness_matrix(self) -> np.ndarray:
         """K = Σ k g gᵀ over `springs`."""
         return sum(k * np.outer(g, g) for _, k, g in self.springs())
+
+    def static_loads(self, sun_torque: float, pin_errors: list[float] | None = None) -> dict[str, Any]:
+        """The linear statics under a torque on the sun [N m], reacted by the torsional supports
+        (the ring's and the carrier's; a sun support would take a share too), with each planet
+        pin's tangential position error e_n [m] (the pin e_n further along its η than nominal;
+        its spring's deflection gains e_n): K q = F − Σ_n k_p e_n g_n. Returns the
+        displacements, each mesh's force k δ [N] and the load-sharing factor, the largest
+        sun–planet force over their mean."""
+        errors = np.zeros(self.planets) if pin_errors is None else np.asarray(pin_errors, dtype=float)
+        if errors.shape != (self.planets,) or not np.all(np.isfinite(errors)):
+            raise ValueError(f"pin_errors: give {self.planets} finite values [m], got {pin_errors!r}")
+        springs = self.springs()
+        force = np.zeros(9 + 3 * self.planets)
+        force[self._index("sun", "u")] = sun_torque / self.base_radius("sun")
+        for n, e in enumerate(errors):
+            (_, k, g) = next(s for s in springs if s[0] == f"planet{n + 1}-pin-tangential")
+            force -= k * e * g
+        k_matrix = self.stiffness_matrix()
+        if np.linalg.matrix_rank(k_matrix) < len(force):
+            raise ValueError(
+                "the set is free to turn (a zero mode): hold the ring or the carrier with a torsional "
+                "support to react the sun's torque"
+            )
+        q = np.linalg.solve(k_matrix, force)
+        error_of = {f"planet{n + 1}-pin-tangential": e for n, e in enumerate(errors)}
+        forces = {
+            name: k * (float(g @ q) + error_of.get(name, 0.0))
+            for name, k, g in springs
+            if "planet" in name  # the meshes and pins, not the central members' supports
+        }
+        sun = np.array([forces[f"sun-planet{n + 1}"] for n in range(self.planets)])
+        return {
+            "displacement": q,
+            "coordinates": self.coordinates,
+            "forces": forces,
+            "load_sharing_factor": float(sun.max() / sun.mean()),
+        }
 
     @cached_property
     def _modes(self) -> dict[str, Any]:
