@@ -44,6 +44,9 @@ KEPT = {"calibrate": {"evaluations.jsonl"}}  # (and every command's checkpoint f
 #: The runs that write one result file, when they end: interrupted once this file is there.
 SINGLE = {
     "disengagement": ".geardyn.lock",
+    # their files appear together within the last half second (a race to catch them there)
+    "damage": ".geardyn.lock",
+    "continue": ".geardyn.lock",
     "calibrate": "evaluations.jsonl",
     "basins": "checkpoint_basins/basins.json",  # its files are written once the map is done
 }
@@ -89,7 +92,8 @@ def results(out: Path) -> list[str]:
 @pytest.mark.parametrize("command", list(RUNS))
 def test_an_interrupted_run_leaves_no_result_file(command, tmp_path, response_nc):
     """SIGINT once the run has written its first result file whole and begun another (for
-    `disengagement`, which writes one file at the end, a second into its computation;
+    `disengagement`, `damage` and `continue`, whose files appear at the end, a second into its
+    computation;
     `calibrate`, one at the end, once its log is there): exit 130, no result file, no temporary
     file, and the console says so."""
     out = tmp_path / "out"
@@ -168,6 +172,44 @@ def test_ctrl_c_ends_every_long_run_within_a_second(command, tmp_path):
     assert took < INTERRUPT_S, f"{took:.2f} s after SIGINT"
     assert not [r for r in results(out) if not kept(command, r)], results(out)
     assert not [p for p in written(out) if ".tmp" in p.name], "temporary files are removed"
+
+
+#: A console run whose interpreter shutdown waits 5 s for a thread, as any run's can wait for a
+#: library's threads: the window where a Ctrl-C used to land in the shutdown.
+SLOW_SHUTDOWN = """
+import sys, threading, time
+threading.Thread(target=time.sleep, args=(5,)).start()  # not a daemon: the shutdown joins it
+sys.argv = ["geardyn", "tvms", "--mu", "0.1", "--out", sys.argv[1]]
+from geardyn.cli.main import main
+code = main()
+print("ended", flush=True)
+sys.exit(code)
+"""
+
+
+def test_ctrl_c_after_the_command_ended_exits_with_its_code_at_once(tmp_path):
+    """SIGINT once the command has ended (results written), during the interpreter's shutdown:
+    the process exits at once with the command's code (0), no traceback ("Exception ignored in
+    threading._shutdown … KeyboardInterrupt" and exit 0 or −2 before)."""
+    run = subprocess.Popen(
+        [sys.executable, "-c", SLOW_SHUTDOWN, str(tmp_path / "out")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **SIGINT_DEFAULT,
+    )
+    try:
+        assert "ended\n" in iter(run.stdout.readline, "")  # (after the command's own output)
+        sent = time.monotonic()
+        run.send_signal(signal.SIGINT)
+        code = run.wait(timeout=30)
+        took = time.monotonic() - sent
+    finally:
+        run.kill()
+    err = run.stderr.read()
+    assert code == 0 and "Traceback" not in err and "Exception ignored" not in err, (code, err[-2000:])
+    assert took < 1.0, f"{took:.2f} s after SIGINT"
+    assert (tmp_path / "out" / "tvms.nc").is_file()
 
 
 def kept(command: str, result: str) -> bool:

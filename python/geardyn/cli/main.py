@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import gc
 import os
+import signal
 import sys
 import warnings
 
@@ -70,10 +71,16 @@ def main(argv: list[str] | None = None) -> int:
         code = _command(argv)
     finally:
         gc.freeze()
-    if code == EXIT_INTERRUPTED and argv is None:  # the console's run, not a caller's
+    if argv is None:  # the console's run, not a caller's
         sys.stdout.flush()
         sys.stderr.flush()
-        os._exit(code)
+        if code == EXIT_INTERRUPTED:
+            os._exit(code)
+        # The command has ended, its results complete or its message said; only the
+        # interpreter's shutdown is left. A Ctrl-C now ends the process at once with the
+        # command's code: as a KeyboardInterrupt inside the shutdown it printed "Exception
+        # ignored in threading._shutdown" with a traceback and exited 0 or −2 by the timing.
+        signal.signal(signal.SIGINT, lambda *_: os._exit(code))
     return code
 
 
