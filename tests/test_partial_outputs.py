@@ -140,6 +140,21 @@ LONG = {
 }
 
 
+def interrupted(cmd: list[str], ready, stdout=subprocess.DEVNULL) -> tuple[int, float, str]:
+    """Run cmd, wait for `ready(run)`, send SIGINT: (exit code, seconds from SIGINT to exit,
+    stderr). Its stderr is a pipe, its stdout `stdout` (`ready` reads them)."""
+    run = subprocess.Popen(cmd, stdout=stdout, stderr=subprocess.PIPE, text=True, **SIGINT_DEFAULT)
+    try:
+        ready(run)
+        sent = time.monotonic()
+        run.send_signal(signal.SIGINT)
+        code = run.wait(timeout=30)
+        took = time.monotonic() - sent
+    finally:
+        run.kill()
+    return code, took, run.stderr.read()
+
+
 @pytest.mark.parametrize("command", list(LONG))
 def test_ctrl_c_ends_every_long_run_within_a_second(command, tmp_path):
     """Every subcommand that can run long, at a size that runs for tens of seconds: SIGINT a
@@ -149,25 +164,14 @@ def test_ctrl_c_ends_every_long_run_within_a_second(command, tmp_path):
     from tests.test_sizing import INTERRUPT_S, first_line
 
     out = tmp_path / "out"
-    run = subprocess.Popen(
-        [*GEARDYN, *map(str, [*LONG[command], *where_of(command, out)])],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        text=True,
-        **SIGINT_DEFAULT,
-    )
-    try:
+
+    def ready(run):
         first = first_line(run.stderr)
         assert first.startswith("estimate: "), first
         time.sleep(1.0)  # inside its work
         assert run.poll() is None, run.stderr.read()
-        sent = time.monotonic()
-        run.send_signal(signal.SIGINT)
-        code = run.wait(timeout=30)
-        took = time.monotonic() - sent
-    finally:
-        run.kill()
-    err = run.stderr.read()
+
+    code, took, err = interrupted([*GEARDYN, *map(str, [*LONG[command], *where_of(command, out)])], ready)
     assert code == 130 and "interrupted" in err and "Traceback" not in err, (code, err[-2000:])
     assert took < INTERRUPT_S, f"{took:.2f} s after SIGINT"
     assert not [r for r in results(out) if not kept(command, r)], results(out)
@@ -191,22 +195,12 @@ def test_ctrl_c_after_the_command_ended_exits_with_its_code_at_once(tmp_path):
     """SIGINT once the command has ended (results written), during the interpreter's shutdown:
     the process exits at once with the command's code (0), no traceback ("Exception ignored in
     threading._shutdown … KeyboardInterrupt" and exit 0 or −2 before)."""
-    run = subprocess.Popen(
-        [sys.executable, "-c", SLOW_SHUTDOWN, str(tmp_path / "out")],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        **SIGINT_DEFAULT,
-    )
-    try:
+
+    def ready(run):
         assert "ended\n" in iter(run.stdout.readline, "")  # (after the command's own output)
-        sent = time.monotonic()
-        run.send_signal(signal.SIGINT)
-        code = run.wait(timeout=30)
-        took = time.monotonic() - sent
-    finally:
-        run.kill()
-    err = run.stderr.read()
+
+    cmd = [sys.executable, "-c", SLOW_SHUTDOWN, str(tmp_path / "out")]
+    code, took, err = interrupted(cmd, ready, stdout=subprocess.PIPE)
     assert code == 0 and "Traceback" not in err and "Exception ignored" not in err, (code, err[-2000:])
     assert took < 1.0, f"{took:.2f} s after SIGINT"
     assert (tmp_path / "out" / "tvms.nc").is_file()
