@@ -224,10 +224,9 @@ def apply_overrides(config: dict[str, Any], sets: list[str]) -> dict[str, Any]:
     the base's other way (`REPLACES`); both ways in the overrides are refused as in a file."""
     out = copy.deepcopy(config)
     given = {item.split("=", 1)[0].strip() for item in sets if "=" in item}
-    for key in given:
-        for old in REPLACES.get(key.removeprefix("system."), ()) if key.startswith("system.") else ():
-            if f"system.{old}" not in given:
-                out.get("system", {}).pop(old, None)
+    system_keys = {key.removeprefix("system.") for key in given if key.startswith("system.")}
+    for old in {old for key in system_keys for old in REPLACES.get(key, ())} - system_keys:
+        out.get("system", {}).pop(old, None)
     problems = []
     for item in sets:
         if "=" not in item:

@@ -70,6 +70,9 @@ PAPER_SEQUENCE = [
     (0.989, 1.0001, {"chaotic"}),
 ]
 TARGETS = {"d_p1": (0.950, 0.168), "d_p2": (0.967, 0.585), "d_chaos": (None, 0.681)}
+#: The paper's P-2 → P-4 point per stiffness model (Fig. 6): DTVMS's in (0.969, 0.972), compared
+#: at its middle; FTTVMS's printed, the route shifted up by their difference.
+PD_P2 = {"dtvms": 0.9705, "fttvms": 0.974}
 
 #: The paper's DTVMS bifurcations (Sect. 3.2) as the route objective scores them: name → (Ω
 #: interval, what it is). A located point inside its interval scores 0.

@@ -214,11 +214,11 @@ class PlanetarySet(BaseModel):
         if errors.shape != (self.planets,) or not np.all(np.isfinite(errors)):
             raise ValueError(f"pin_errors: give {self.planets} finite values [m], got {pin_errors!r}")
         springs = self.springs()
+        error_of = {f"planet{n + 1}-pin-tangential": e for n, e in enumerate(errors)}
         force = np.zeros(9 + 3 * self.planets)
         force[self._index("sun", "u")] = sun_torque / self.base_radius("sun")
-        for n, e in enumerate(errors):
-            (_, k, g) = next(s for s in springs if s[0] == f"planet{n + 1}-pin-tangential")
-            force -= k * e * g
+        for name, k, g in springs:
+            force -= k * error_of.get(name, 0.0) * g
         k_matrix = self.stiffness_matrix()
         if np.linalg.matrix_rank(k_matrix) < len(force):
             raise ValueError(
@@ -226,7 +226,6 @@ class PlanetarySet(BaseModel):
                 "support to react the sun's torque"
             )
         q = np.linalg.solve(k_matrix, force)
-        error_of = {f"planet{n + 1}-pin-tangential": e for n, e in enumerate(errors)}
         forces = {
             name: k * (float(g @ q) + error_of.get(name, 0.0))
             for name, k, g in springs

@@ -9,6 +9,7 @@ from geardyn.analysis.intervals import dominant, intervals
 from geardyn.figures import plots
 from geardyn.io.datasets import write_netcdf
 from geardyn.io.outdir import write_csv
+from geardyn.io.paper import PD_P2
 from geardyn.studies.report.basis import models_note, system_of
 from geardyn.studies.report.document import Report, md_table
 from geardyn.studies.report.interactive import interactive_points
@@ -103,7 +104,7 @@ def compare_intervals(rep: Report, runs: dict) -> None:
     )
     rep.compare("DTVMS: period-2 motion", (0.965, 0.969), _range(d, d_all, "P-2"), "Fig. 6a")
     for a, b, paper, within in (
-        ("P-2", "P-4", 0.9705, "(0.969, 0.972)"),
+        ("P-2", "P-4", PD_P2["dtvms"], "(0.969, 0.972)"),
         ("P-4", "P-8", 0.974, "(0.972, 0.976)"),
     ):
         rep.compare(f"DTVMS: {a} → {b}", paper, _onset(d, d_all, a, b), "Fig. 6a", f"paper: in {within}")
@@ -113,7 +114,7 @@ def compare_intervals(rep: Report, runs: dict) -> None:
         "DTVMS: P-4 window inside chaos", (0.986, 0.989), _span(w) or _isolated(d_all, d, "P-4"), "Fig. 6a"
     )
     rep.compare("DTVMS: P-4 window width", 0.003, (w.end - w.start) if w else None, "Fig. 6a")
-    rep.compare("FTTVMS: P-2 → P-4 point", 0.974, _onset(f, f_all, "P-2", "P-4"), "Fig. 6b")
+    rep.compare("FTTVMS: P-2 → P-4 point", PD_P2["fttvms"], _onset(f, f_all, "P-2", "P-4"), "Fig. 6b")
     rep.compare("FTTVMS: quasi-periodic range", (0.979, 0.984), _range(f, f_all, "quasi-periodic"), "Fig. 6b")
     wf = _window_in_chaos(f)
     rep.compare("FTTVMS: P-4 window width", 0.008, (wf.end - wf.start) if wf else None, "Fig. 6b")

@@ -5,12 +5,12 @@ diagram can only bracket; continuation locates each point of either route."""
 from __future__ import annotations
 
 from geardyn.io.outdir import write_csv
-from geardyn.io.paper import FOLD_TARGET, ROUTE_TARGETS, TARGETS
+from geardyn.io.paper import FOLD_TARGET, PD_P2, ROUTE_TARGETS, TARGETS
 from geardyn.studies.report.basis import models_of, system_of
 from geardyn.studies.report.document import Report, md_table
 
-#: The route points shown, in the order of the route (p2_onset repeats pd_p1 on these presets).
-SHOWN = ("p1_fold", "pd_p1", "pd_p2", "pd_p4", "p8_end")
+#: The route points shown, in the order of the route (p2_onset, not shown, repeats pd_p1 on
+#: these presets), with their labels.
 LABELS = {
     "p1_fold": "fold inside P-1",
     "pd_p1": "P-1 → P-2 (period doubling)",
@@ -34,7 +34,7 @@ def route_finding(rep: Report, config: dict) -> str:
     got = {role: route_objective(system_of(config, role), settings) for role in ("dtvms", "fttvms")}
     targets = {**ROUTE_TARGETS, **FOLD_TARGET}
     rows, csv_rows = [], []
-    for name in SHOWN:
+    for name in LABELS:
         if f"omega_{name}" not in got["dtvms"]:  # the fold, when the preset's search did not score it
             continue
         d, f = got["dtvms"][f"omega_{name}"], got["fttvms"][f"omega_{name}"]
@@ -60,19 +60,22 @@ def route_finding(rep: Report, config: dict) -> str:
         csv_rows,
     )
     pd2 = (got["dtvms"]["omega_pd_p2"], got["fttvms"]["omega_pd_p2"])
+    lo, hi = targets["pd_p2"][0]
+    paper = f"P-2 → P-4 at {PD_P2['fttvms']:g} against ({lo:.3f}, {hi:.3f})"
     if None not in pd2:
         rep.compare(
             "FTTVMS − DTVMS shift of P-2 → P-4 by continuation",
-            0.974 - 0.9705,
+            PD_P2["fttvms"] - PD_P2["dtvms"],
             pd2[1] - pd2[0],
             "Fig. 6",
-            "paper: its FTTVMS P-2 → P-4 point 0.974 against DTVMS's interval (0.969, 0.972)",
+            f"paper: its FTTVMS P-2 → P-4 point {PD_P2['fttvms']:g} against DTVMS's interval "
+            f"({lo:.3f}, {hi:.3f})",
         )
     notes = [f"{role.upper()} {n}" for role in ("dtvms", "fttvms") for n in got[role]["route_notes"]]
     return (
         "### 5. The route on both stiffness models, by continuation\n\n"
-        f"The paper reports its FTTVMS route shifted from its DTVMS one (P-2 → P-4 at 0.974 against "
-        f"(0.969, 0.972)). Each point of both routes located by the continuation of "
+        f"The paper reports its FTTVMS route shifted from its DTVMS one ({paper}). Each point of "
+        "both routes located by the continuation of "
         f"`geardyn calibrate --objective route` (its settings of this preset: step {settings.step:g}, "
         f"tolerance {settings.tol:g} in Ω), DTVMS = `{models['dtvms']}`, FTTVMS = `{models['fttvms']}`; "
         "the disengagement ratios are measured on the located branches as that objective does "
