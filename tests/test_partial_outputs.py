@@ -226,8 +226,9 @@ def test_an_interrupted_rerun_leaves_the_earlier_results_whole(tmp_path):
     while run.poll() is None and not any(".tmp" in p.name for p in out.iterdir()):
         time.sleep(0.002)
     run.send_signal(signal.SIGINT)
-    assert run.wait(timeout=60) == 130
-    assert f"the {len(before)} files there are an earlier run's" in run.stderr.read()
+    code, err = run.wait(timeout=60), run.stderr.read()
+    assert code == 130, (code, err[-2000:])  # (a rare other code seen once: its message kept)
+    assert f"the {len(before)} files there are an earlier run's" in err
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
 
 
